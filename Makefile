@@ -1,0 +1,47 @@
+# quadtrav developer commands. Each target sets up the virtual environment from the
+# lock file first if it is missing or the lock changed, and does nothing more when it is there.
+VENV ?= .venv
+PYTHON := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-from-lock
+export PATH := $(abspath $(VENV))/bin:$(PATH)
+
+.PHONY: setup repro test test-fast lint bench params lock ui clean-venv
+
+setup: $(STAMP)
+
+$(STAMP): requirements.lock pyproject.toml
+	@test -x $(PYTHON) || python3 -m venv $(VENV)
+	$(PYTHON) -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	$(PYTHON) -m pip install --quiet --disable-pip-version-check --no-deps -e .
+	$(PYTHON) -m pip check
+	@touch $@
+
+repro: $(STAMP)  ## run the pipeline (dvc repro) from the committed params.yaml
+	dvc repro
+
+test: $(STAMP)  ## all tests, the slow end-to-end ones included
+	$(PYTHON) -m pytest
+
+test-fast: $(STAMP)  ## the tests without the slow end-to-end ones
+	$(PYTHON) -m pytest -m "not slow"
+
+lint: $(STAMP)
+	$(PYTHON) -m ruff check src tests benchmarks
+
+bench: $(STAMP)  ## speed benchmarks, printed as ratios against in-run references
+	$(PYTHON) benchmarks/bench_terrain.py
+
+params: $(STAMP)  ## recompose params.yaml from conf/ after editing conf/
+	$(VENV)/bin/quadtrav params
+
+ui: $(STAMP)  ## the MLflow UI on this project's store, at http://127.0.0.1:5000
+	$(VENV)/bin/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlflow.db --port 5000
+
+lock:  ## re-resolve pyproject.toml's dependencies into requirements.lock (exact pins)
+	rm -rf .lock-venv && python3 -m venv .lock-venv
+	.lock-venv/bin/pip install --quiet --disable-pip-version-check -e '.[dev]'
+	.lock-venv/bin/pip freeze --exclude-editable > requirements.lock
+	rm -rf .lock-venv
+
+clean-venv:
+	rm -rf $(VENV)
