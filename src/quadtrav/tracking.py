@@ -1,0 +1,80 @@
+"""The one way every stage talks to MLflow.
+
+By default runs go to an embedded SQLite store in the user's workspace,
+``sqlite:///<workspace>/mlflow.db``, an absolute path, so DVC's queued experiments (which
+run in temporary copies of the repo) log to the same store. ``MLFLOW_TRACKING_URI``
+overrides it, e.g. to point at a shared ``mlflow server``. Open the UI on the default store
+with ``mlflow ui --backend-store-uri sqlite:///$PWD/mlflow.db`` (or ``make ui``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import subprocess
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+from quadtrav.paths import project_root, workspace_root
+
+ENV_URI = "MLFLOW_TRACKING_URI"
+STORE_FILE = "mlflow.db"
+DEFAULT_EXPERIMENT = "quadtrav"
+
+
+def tracking_uri() -> str:
+    """``$MLFLOW_TRACKING_URI`` if set, else the workspace's SQLite store."""
+    uri = os.environ.get(ENV_URI, "").strip()
+    if uri:
+        return uri
+    return f"sqlite:///{(workspace_root() / STORE_FILE).resolve()}"
+
+
+def git_commit(root: Path | None = None) -> str:
+    """The checked-out commit (with ``-dirty`` for uncommitted changes), or ``unknown``."""
+    root = root or project_root()
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root, capture_output=True, text=True, check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return f"{commit}-dirty" if dirty else commit
+
+
+@contextlib.contextmanager
+def start_run(
+    stage: str,
+    run_name: str | None = None,
+    params: Mapping[str, Any] | None = None,
+    tags: Mapping[str, str] | None = None,
+    experiment: str = DEFAULT_EXPERIMENT,
+) -> Iterator[Any]:
+    """Open an MLflow run for ``stage`` on the project's store, tagged with the stage, the
+    git commit and (inside ``dvc exp run``) the DVC experiment name."""
+    import mlflow
+
+    mlflow.set_tracking_uri(tracking_uri())
+    mlflow.set_experiment(experiment)
+    all_tags = {"stage": stage, "git_commit": git_commit()}
+    if os.environ.get("DVC_EXP_NAME"):
+        all_tags["dvc_experiment"] = os.environ["DVC_EXP_NAME"]
+    all_tags.update(tags or {})
+    with mlflow.start_run(run_name=run_name or stage, tags=all_tags) as run:
+        if params:
+            log_params(params)
+        yield run
+
+
+def log_params(params: Mapping[str, Any]) -> None:
+    """Log params in batches (MLflow caps one call at 100), values as strings."""
+    import mlflow
+
+    items = [(key, str(value)) for key, value in params.items()]
+    for i in range(0, len(items), 100):
+        mlflow.log_params(dict(items[i : i + 100]))

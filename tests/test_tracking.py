@@ -1,0 +1,41 @@
+from pathlib import Path
+
+from quadtrav import tracking
+from quadtrav.paths import project_root, workspace_root
+
+
+def test_default_store_is_absolute_sqlite_in_workspace(tmp_path: Path, monkeypatch):
+    (tmp_path / "dvc.yaml").write_text("stages: {}\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    assert tracking.tracking_uri() == f"sqlite:///{tmp_path.resolve()}/mlflow.db"
+
+
+def test_environment_overrides_store(monkeypatch):
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", "http://127.0.0.1:5000")
+    assert tracking.tracking_uri() == "http://127.0.0.1:5000"
+
+
+def test_queued_dvc_experiment_logs_to_the_queuing_workspace(tmp_path: Path, monkeypatch):
+    workspace = tmp_path / "project"
+    copy = workspace / ".dvc" / "tmp" / "exps" / "tmpab12cd"
+    copy.mkdir(parents=True)
+    for root in (workspace, copy):
+        (root / "dvc.yaml").write_text("stages: {}\n")
+    assert project_root(copy) == copy.resolve()
+    assert workspace_root(copy) == workspace.resolve()
+    monkeypatch.chdir(copy)
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    assert tracking.tracking_uri() == f"sqlite:///{workspace.resolve()}/mlflow.db"
+
+
+def test_run_is_logged_with_stage_and_commit_tags(isolated_mlflow):
+    import mlflow
+
+    with tracking.start_run("unit", params={"a.b": 1}) as run:
+        mlflow.log_metric("x", 2.0)
+    stored = mlflow.get_run(run.info.run_id)
+    assert stored.data.tags["stage"] == "unit"
+    assert stored.data.tags["git_commit"]
+    assert stored.data.params == {"a.b": "1"}
+    assert stored.data.metrics == {"x": 2.0}
