@@ -1,0 +1,7 @@
+# quadtrav configuration. Hydra composes this file and its groups into params.yaml:
+#   quadtrav params                      # after editing anything under conf/
+#   dvc exp run -S terrain.size_m=8      # DVC recomposes with overrides, then runs
+# Every stage reads its own section of params.yaml.
+defaults:
+  - terrain: default
+  - _self_

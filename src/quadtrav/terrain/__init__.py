@@ -1,0 +1,1 @@
+"""Terrain generation (the ``terrain`` stage) and import of foreign heightmaps."""

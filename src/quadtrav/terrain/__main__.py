@@ -1,0 +1,3 @@
+from quadtrav.terrain.stage import main
+
+main()
