@@ -3,6 +3,7 @@
 VENV ?= .venv
 PYTHON := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-from-lock
+PIP_VERSION := 25.3
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
 .PHONY: setup repro test test-fast lint bench params lock ui clean-venv
@@ -11,6 +12,7 @@ setup: $(STAMP)
 
 $(STAMP): requirements.lock pyproject.toml
 	@test -x $(PYTHON) || python3 -m venv $(VENV)
+	$(PYTHON) -m pip install --quiet --disable-pip-version-check pip==$(PIP_VERSION)
 	$(PYTHON) -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	$(PYTHON) -m pip install --quiet --disable-pip-version-check --no-deps -e .
 	$(PYTHON) -m pip check
@@ -39,6 +41,7 @@ ui: $(STAMP)  ## the MLflow UI on this project's store, at http://127.0.0.1:5000
 
 lock:  ## re-resolve pyproject.toml's dependencies into requirements.lock (exact pins)
 	rm -rf .lock-venv && python3 -m venv .lock-venv
+	.lock-venv/bin/pip install --quiet --disable-pip-version-check pip==$(PIP_VERSION)
 	.lock-venv/bin/pip install --quiet --disable-pip-version-check -e '.[dev]'
 	.lock-venv/bin/pip freeze --exclude-editable > requirements.lock
 	rm -rf .lock-venv

@@ -92,3 +92,12 @@ def test_missing_file_is_named(tmp_path: Path):
 def test_archive_timestamps_are_fixed(tmp_path: Path):
     with zipfile.ZipFile(make().save(tmp_path / "m.npz")) as archive:
         assert {info.date_time for info in archive.infolist()} == {(1980, 1, 1, 0, 0, 0)}
+
+
+def test_height_at_interpolates_a_plane_exactly():
+    ys, xs = np.mgrid[0:11, 0:21] * 0.1
+    plane = Heightmap(0.5 * xs - 0.25 * ys + 1.0, 0.1)
+    x = np.array([0.0, 0.37, 1.234, 2.0])
+    y = np.array([0.0, 0.91, 0.5, 1.0])
+    np.testing.assert_allclose(plane.height_at(x, y), 0.5 * x - 0.25 * y + 1.0, atol=1e-6)
+    assert plane.height_at(-5.0, -5.0) == pytest.approx(1.0)  # clamped to the corner

@@ -17,9 +17,7 @@ heightmap always gives the same bytes, and atomically, so no reader sees half a 
 
 from __future__ import annotations
 
-import io
 import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,9 +26,9 @@ import numpy as np
 
 from quadtrav.atomic import write_bytes
 from quadtrav.errors import QuadtravError
+from quadtrav.npz import npz_bytes
 
 SUFFIX = ".npz"
-_ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 
 
 @dataclass(frozen=True)
@@ -60,6 +58,18 @@ class Heightmap:
     def name(self) -> str:
         return str(self.meta.get("name", "heightmap"))
 
+    def height_at(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
+        """Ground height at world (x, y), bilinearly interpolated, clamped to the map edge."""
+        ny, nx = self.shape
+        fx = np.clip(np.asarray(x, np.float64) / self.resolution, 0.0, nx - 1.0)
+        fy = np.clip(np.asarray(y, np.float64) / self.resolution, 0.0, ny - 1.0)
+        ix = np.minimum(fx.astype(np.int64), nx - 2)
+        iy = np.minimum(fy.astype(np.int64), ny - 2)
+        tx, ty = fx - ix, fy - iy
+        h = self.heights
+        return ((1 - ty) * ((1 - tx) * h[iy, ix] + tx * h[iy, ix + 1])
+                + ty * ((1 - tx) * h[iy + 1, ix] + tx * h[iy + 1, ix + 1]))
+
     def check(self, where: str | Path) -> Heightmap:
         """Raise :class:`QuadtravError` naming ``where`` if this is not a usable heightmap."""
         check_heights(self.heights, where)
@@ -68,21 +78,8 @@ class Heightmap:
 
     def to_bytes(self) -> bytes:
         """Serialise deterministically: same heightmap, same bytes."""
-        members = {
-            "heights": self.heights,
-            "resolution": np.float64(self.resolution),
-            "meta": np.array(json.dumps(self.meta, sort_keys=True)),
-        }
-        buffer = io.BytesIO()
-        with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-            for key, value in members.items():
-                info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_EPOCH)
-                info.compress_type = zipfile.ZIP_DEFLATED
-                info.external_attr = 0o644 << 16
-                member = io.BytesIO()
-                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
-                archive.writestr(info, member.getvalue())
-        return buffer.getvalue()
+        arrays = {"heights": self.heights, "resolution": np.float64(self.resolution)}
+        return npz_bytes(arrays, self.meta)
 
     def save(self, path: str | Path) -> Path:
         """Check, then write atomically to ``path``."""
