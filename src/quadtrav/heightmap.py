@@ -17,7 +17,6 @@ heightmap always gives the same bytes, and atomically, so no reader sees half a 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,7 +25,7 @@ import numpy as np
 
 from quadtrav.atomic import write_bytes
 from quadtrav.errors import QuadtravError
-from quadtrav.npz import npz_bytes
+from quadtrav.npz import load_npz, npz_bytes
 
 SUFFIX = ".npz"
 
@@ -92,30 +91,11 @@ class Heightmap:
     def load(cls, path: str | Path) -> Heightmap:
         """Read and check a heightmap file; every fault is one :class:`QuadtravError`."""
         path = Path(path)
-        if not path.is_file():
-            raise QuadtravError(path, "no such heightmap file")
-        try:
-            with np.load(path, allow_pickle=False) as archive:
-                missing = {"heights", "resolution"} - set(archive.files)
-                if missing:
-                    raise QuadtravError(
-                        path, f"not a quadtrav heightmap: missing array(s) {sorted(missing)}"
-                    )
-                heights = np.asarray(archive["heights"])
-                resolution = archive["resolution"]
-                meta_text = str(archive["meta"]) if "meta" in archive.files else "{}"
-        except QuadtravError:
-            raise
-        except Exception as exc:  # zipfile, numpy format and OS errors alike
-            raise QuadtravError(path, f"cannot read heightmap ({exc})") from exc
+        arrays, meta = load_npz(path, "heightmap", ("heights", "resolution"),
+                                missing_hint=" file")
+        heights, resolution = arrays["heights"], arrays["resolution"]
         if np.ndim(resolution) != 0:
             raise QuadtravError(path, "resolution must be a single number")
-        try:
-            meta = json.loads(meta_text)
-        except json.JSONDecodeError as exc:
-            raise QuadtravError(path, f"metadata is not valid JSON ({exc})") from exc
-        if not isinstance(meta, dict):
-            raise QuadtravError(path, "metadata must be a JSON object")
         check_heights(heights, path)
         check_resolution(float(resolution), path)
         return cls(heights=heights, resolution=float(resolution), meta=meta)

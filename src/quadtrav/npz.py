@@ -10,10 +10,13 @@ from __future__ import annotations
 import io
 import json
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from quadtrav.errors import QuadtravError
 
 _ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 
@@ -43,3 +46,29 @@ def read_meta(archive: Any) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise ValueError("metadata must be a JSON object")
     return meta
+
+
+def load_npz(path: str | Path, what: str, required: Sequence[str],
+             optional: Sequence[str] = (), missing_hint: str = "") -> tuple[
+                 dict[str, np.ndarray], dict[str, Any]]:
+    """The arrays and metadata of a quadtrav ``.npz`` file holding a ``what``.
+
+    Each fault is one :class:`QuadtravError` naming the file: ``no such <what>``, ``not a
+    <what>: missing array(s) [...]`` or ``cannot read <what> (<reason>)``.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise QuadtravError(path, f"no such {what}{missing_hint}")
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            missing = [key for key in required if key not in archive.files]
+            if missing:
+                raise QuadtravError(path, f"not a {what}: missing array(s) {missing}")
+            keys = [*required, *(key for key in optional if key in archive.files)]
+            arrays = {key: np.asarray(archive[key]) for key in keys}
+            meta = read_meta(archive)
+    except QuadtravError:
+        raise
+    except Exception as exc:  # zipfile, numpy format, JSON and OS errors alike
+        raise QuadtravError(path, f"cannot read {what} ({exc})") from exc
+    return arrays, meta
