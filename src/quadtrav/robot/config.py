@@ -1,0 +1,165 @@
+"""Robot and gait parameters as plain dataclasses.
+
+The values live in ``conf/robot/anymal_like.yaml``; :meth:`RobotConfig.from_dict`
+turns that mapping (e.g. ``OmegaConf.to_container(cfg.robot)``) into typed,
+immutable parameters. Every field is required so the YAML is the single source
+of truth; unknown or missing keys raise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+Vec3 = tuple[float, float, float]
+Range = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class BodyParams:
+    mass: float
+    inertia_size: Vec3
+    collision_size: Vec3
+    haa_pos: Vec3
+    hfe_offset: Vec3
+
+
+@dataclass(frozen=True)
+class LegParams:
+    hip_mass: float
+    thigh_mass: float
+    shank_mass: float
+    thigh_length: float
+    shank_length: float
+    thigh_radius: float
+    shank_radius: float
+    foot_radius: float
+    touch_site_scale: float
+    haa_range: Range
+    hfe_range: Range
+    kfe_range: Range
+    armature: float
+    damping: float
+    frictionloss: float
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    torque_limit: float
+    kp: float
+    kv: float
+
+
+@dataclass(frozen=True)
+class SimParams:
+    timestep: float
+    control_decimation: int
+    integrator: str
+    solver_iterations: int
+    ls_iterations: int
+    foot_friction: float
+    terrain_friction: float
+    hfield_base: float
+    contact_timeconst: float
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    height: float
+    stance_width: float
+    stance_x_offset: float
+    period: float
+    duty: float
+    swing_height: float
+    stumble_height: float
+    lift_fraction: float
+    touchdown_min_phase: float
+    stumble_window: Range
+    raibert_gain: float
+    max_step: float
+    search_speed: float
+    search_depth: float
+    contact_threshold: float
+    stop_threshold: float
+    kp_height: float
+    kd_height: float
+    kv_xy: float
+    ki_xy: float
+    stance_feedforward: float
+    vel_integral_max: float
+    kp_attitude: float
+    kd_attitude: float
+    kp_yaw: float
+    kd_yaw: float
+    heading_error_max: float
+    body_inertia: Vec3
+    friction_coef: float
+    slope_follow: float
+    ground_filter: float
+    height_filter: float
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    name: str
+    body: BodyParams
+    leg: LegParams
+    actuator: ActuatorParams
+    sim: SimParams
+    gait: GaitParams
+
+    @property
+    def total_mass(self) -> float:
+        leg = self.leg
+        return self.body.mass + 4.0 * (leg.hip_mass + leg.thigh_mass + leg.shank_mass)
+
+    @property
+    def control_dt(self) -> float:
+        return self.sim.timestep * self.sim.control_decimation
+
+    @classmethod
+    def from_dict(cls, cfg: Mapping[str, Any]) -> RobotConfig:
+        """Build from a nested mapping with exactly the fields of the dataclasses."""
+        return _build(cls, cfg)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> RobotConfig:
+        with open(path, encoding="utf-8") as f:
+            return cls.from_dict(yaml.safe_load(f))
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def _build(cls: type, cfg: Mapping[str, Any]) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    missing = fields.keys() - cfg.keys()
+    unknown = cfg.keys() - fields.keys()
+    if missing or unknown:
+        raise ValueError(
+            f"{cls.__name__}: missing keys {sorted(missing)}, unknown keys {sorted(unknown)}"
+        )
+    kwargs = {}
+    for name in fields:
+        value = cfg[name]
+        sub = _SECTIONS.get(name) if cls is RobotConfig else None
+        if sub is not None:
+            value = _build(sub, value)
+        elif isinstance(value, (list, tuple)):
+            value = tuple(float(v) for v in value)
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+_SECTIONS: dict[str, type] = {
+    "body": BodyParams,
+    "leg": LegParams,
+    "actuator": ActuatorParams,
+    "sim": SimParams,
+    "gait": GaitParams,
+}
