@@ -53,5 +53,42 @@ def import_heightmap(
                f"heights {low:.3f}..{high:.3f} m")
 
 
+@app.command("render-trial")
+def render_trial(
+    rollout: Annotated[Path, typer.Argument(help="a trajectory file, data/rollouts/<map>.npz")],
+    trial: Annotated[int, typer.Option(help="trial index within the file")] = 0,
+    out: Annotated[Path, typer.Option(help="an animated .gif, or a folder for PNG frames")] = Path(
+        "reports/render/trial.gif"),
+    params: Annotated[Path, typer.Option(help="config the rollouts were made with")] = Path(
+        "params.yaml"),
+    terrains: Annotated[Path, typer.Option(help="terrain stage output")] = Path("data/terrains"),
+    width: int = 640,
+    height: int = 480,
+    every: Annotated[int, typer.Option(help="keep every n-th recorded sample as a frame")] = 2,
+) -> None:
+    """Re-simulate one recorded trial and render it offscreen (EGL or OSMesa)."""
+    from quadtrav.rollouts.render import select_backend
+
+    try:
+        select_backend()  # before anything imports mujoco
+    except QuadtravError as error:
+        fail(error)
+
+    from quadtrav.config import load_params
+    from quadtrav.rollouts.records import TerrainRollouts
+    from quadtrav.rollouts.render import render_trial as render
+    from quadtrav.rollouts.stage import heightmap_file_of, section_dict
+
+    try:
+        cfg = load_params(params)
+        heightmap_file = heightmap_file_of(TerrainRollouts.load(rollout).meta, terrains)
+        result = render(rollout, heightmap_file, trial, out, section_dict(cfg, "robot", params),
+                        section_dict(cfg, "rollouts", params), width, height, every)
+    except QuadtravError as error:
+        fail(error)
+    typer.echo(f"wrote {result.frames} frames to {result.out} (MUJOCO_GL={result.backend}); "
+               f"largest deviation from the recorded base path {result.max_deviation_m:.4f} m")
+
+
 if __name__ == "__main__":
     app()

@@ -1,0 +1,130 @@
+"""Rollout throughput, against bare ``mj_step`` on the same model and terrain, in one run.
+
+    python benchmarks/bench_rollouts.py [--robots 40] [--seconds 10] [--terrain NAME]
+
+1. Controller overhead. K robots walk one default terrain (a generated train60 map, built
+   in memory) for a few simulated seconds through ``RobotBatch`` (controller + physics),
+   and every control command is recorded. Then the same robots are reset to the same
+   starts and the recorded commands are replayed through bare ``mj_step``: the same
+   motion, the same contacts, no controller. The ratio bare / full is the share of the
+   time spent in physics (1.0 = no controller overhead; the aim is 0.8 or more).
+2. Stage throughput. ``walk_terrain`` (the rollouts stage's own code: starts, end checks,
+   recording) on one terrain per process, in 1 process and in one process per core at
+   once: simulated seconds per wall second (the aim is 100x real time on 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import time
+
+import mujoco
+import numpy as np
+
+from quadtrav.config import compose, section
+from quadtrav.heightmap import Heightmap
+from quadtrav.robot import RobotBatch, RobotConfig, build_model
+from quadtrav.rollouts.config import RolloutsConfig
+from quadtrav.rollouts.trials import start_poses, walk_terrain
+from quadtrav.terrain.generate import TerrainConfig, generate_map, plan, validate
+
+
+def default_terrain(name: str) -> Heightmap:
+    cfg = compose()
+    terrain = section(cfg, "terrain", TerrainConfig)
+    catalog = validate(terrain, "conf")
+    specs = {spec.name: spec for specs in plan(terrain).values() for spec in specs}
+    return generate_map(specs[name], terrain, catalog)
+
+
+def configs() -> tuple[RobotConfig, RolloutsConfig]:
+    cfg = compose()
+    return RobotConfig.from_dict(dict(cfg.robot)), section(cfg, "rollouts", RolloutsConfig)
+
+
+def controller_overhead(heightmap: Heightmap, robots: int, seconds: float) -> dict[str, float]:
+    robot, rollouts = configs()
+    model = build_model(robot, heightmap.heights, heightmap.resolution)
+    starts = start_poses(heightmap, RolloutsConfig(trials_per_map=robots), 0)
+    ticks = int(round(seconds / robot.control_dt))
+    substeps = robot.sim.control_decimation
+
+    batch = RobotBatch(robot, [model] * robots)
+    batch.place(starts)
+    initial = [(d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.ctrl.copy()) for d in batch.datas]
+    commands = np.zeros((ticks, robots, model.nu))
+    started = time.perf_counter()
+    for tick in range(ticks):
+        batch.step(rollouts.speed_mps, rollouts.yaw_rate)
+        for i, data in enumerate(batch.datas):
+            commands[tick, i] = data.ctrl
+    full = time.perf_counter() - started
+
+    datas = [mujoco.MjData(model) for _ in range(robots)]
+    for data, (qpos, qvel, act, ctrl) in zip(datas, initial, strict=True):
+        data.qpos[:], data.qvel[:], data.act[:], data.ctrl[:] = qpos, qvel, act, ctrl
+        mujoco.mj_forward(model, data)
+    started = time.perf_counter()
+    for tick in range(ticks):
+        for i, data in enumerate(datas):
+            data.ctrl[:] = commands[tick, i]
+            mujoco.mj_step(model, data, substeps)
+    bare = time.perf_counter() - started
+
+    final_gap = max(float(np.abs(a.qpos - b.qpos).max()) for a, b in zip(
+        batch.datas, datas, strict=True))
+    simulated = robots * seconds
+    return {"full_x_realtime": simulated / full, "bare_x_realtime": simulated / bare,
+            "ratio": bare / full, "replay_gap": final_gap}
+
+
+def _walk(args: tuple[str, int, float]) -> tuple[float, float]:
+    name, trials, seconds = args
+    heightmap = default_terrain(name)
+    robot, rollouts = configs()
+    cfg = RolloutsConfig(**{**rollouts.__dict__, "trials_per_map": trials,
+                            "max_trials_per_map": trials, "simulated_s_per_map": 0.0,
+                            "duration_s": seconds, "batch_size": trials})
+    started = time.perf_counter()
+    result = walk_terrain(heightmap, robot, cfg, int(heightmap.meta["seed"]))
+    return float(result.end_time.sum()), time.perf_counter() - started
+
+
+def stage_throughput(names: list[str], trials: int, seconds: float) -> float:
+    """Simulated seconds per wall second, one terrain per process, all at once."""
+    context = multiprocessing.get_context("spawn")
+    started = time.perf_counter()
+    with context.Pool(len(names)) as pool:
+        results = pool.map(_walk, [(name, trials, seconds) for name in names])
+    return sum(sim for sim, _ in results) / (time.perf_counter() - started)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--robots", type=int, default=40, help="robots stepped in lockstep")
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds each")
+    parser.add_argument("--terrain", default="train60-000-hills",
+                        help="a map of the default config (generated in memory)")
+    args = parser.parse_args()
+    cores = len(os.sched_getaffinity(0))
+
+    overhead = controller_overhead(default_terrain(args.terrain), args.robots, args.seconds)
+    print(f"controller overhead: {args.robots} robots x {args.seconds:g} s on {args.terrain}")
+    print(f"  controller + physics  {overhead['full_x_realtime']:7.1f}x real time (1 process)")
+    print(f"  bare mj_step replay   {overhead['bare_x_realtime']:7.1f}x real time (1 process)")
+    print(f"  ratio bare / full: {overhead['ratio']:.2f}  (replay reproduces the run to "
+          f"{overhead['replay_gap']:.1e} in qpos)")
+
+    names = [args.terrain, "train60-008-hills", "train60-016-hills", "train60-024-hills"]
+    one = stage_throughput(names[:1], args.robots, 20.0)
+    many = stage_throughput(names[:cores], args.robots, 20.0)
+    print(f"stage throughput (walk_terrain, {args.robots} trials of up to 20 s per terrain):")
+    print(f"  1 process            {one:7.1f}x real time")
+    print(f"  {cores} processes          {many:7.1f}x real time")
+
+
+if __name__ == "__main__":
+    main()

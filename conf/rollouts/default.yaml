@@ -1,0 +1,24 @@
+# Rollout labeling: the quadruped walks every terrain at a constant commanded velocity.
+# Trials of up to 20 s (IDSIA drove 20 s trials) from seeded random starts; a trial ends
+# early when the robot leaves the map (about 9 s on average from a random start on a 10 m
+# map), falls or the simulation blows up. Every map gets at least trials_per_map trials and
+# then more until they add up to simulated_s_per_map: hard maps, where the robot falls
+# within a second or two, would otherwise yield a fraction of the data of easy ones.
+# 60 maps x 320 s = 19,200 s = 384,000 samples at 20 Hz for train60 (paper: ~350,000).
+seed: 0
+sets: [train60, train12, val, test]   # a map in several sets is simulated once
+trials_per_map: 24
+simulated_s_per_map: 320.0
+max_trials_per_map: 400
+duration_s: 20.0
+speed_mps: 0.45
+yaw_rate: 0.0
+record_hz: 20.0
+start_margin_m: 1.0
+batch_size: 48      # trials stepped in lockstep per process (32+ amortise the controller)
+workers: 0          # processes; 0 = one per core
+end:
+  edge_margin_m: 0.6
+  min_height_m: 0.22
+  max_tilt_deg: 50.0
+  max_speed_mps: 5.0

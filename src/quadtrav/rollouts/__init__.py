@@ -1,0 +1,1 @@
+"""Rollout labeling: the simulated quadruped walks every terrain (the ``rollouts`` stage)."""

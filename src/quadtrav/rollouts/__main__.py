@@ -1,0 +1,3 @@
+from quadtrav.rollouts.stage import main
+
+main()

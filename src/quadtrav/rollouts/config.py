@@ -1,0 +1,50 @@
+"""The ``rollouts`` section of the config: how each terrain is walked."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class EndConfig:
+    """When a trial ends before its time is up."""
+
+    edge_margin_m: float = 0.6
+    """Leaves the map: the base comes within this distance of the map's edge."""
+    min_height_m: float = 0.22
+    """Falls: the base drops below this height above the ground under it."""
+    max_tilt_deg: float = 50.0
+    """Falls: roll or pitch beyond this."""
+    max_speed_mps: float = 5.0
+    """Unstable: the base moves faster than this (the simulation blew up)."""
+
+
+@dataclass
+class RolloutsConfig:
+    seed: int = 0
+    """Seed of the start poses (combined with each map's own seed)."""
+    sets: list[str] = field(default_factory=lambda: ["train60", "train12", "val", "test"])
+    """Terrain sets to walk; a map in several sets is simulated once."""
+    trials_per_map: int = 24
+    """At least this many trials on every map, each from its own random (x, y, yaw)."""
+    simulated_s_per_map: float = 320.0
+    """Then more trials until the map's trials add up to this much simulated time, so a map
+    where the robot falls within seconds yields about as much data as an easy one."""
+    max_trials_per_map: int = 400
+    """But never more trials than this on one map."""
+    duration_s: float = 20.0
+    """Time the robot is commanded for, unless the trial ends earlier."""
+    speed_mps: float = 0.45
+    """Commanded forward velocity, constant."""
+    yaw_rate: float = 0.0
+    """Commanded yaw rate, constant, rad/s."""
+    record_hz: float = 20.0
+    """Rate at which the base state is recorded."""
+    start_margin_m: float = 1.0
+    """Starts are drawn at least this far from the map's edge."""
+    batch_size: int = 48
+    """Trials stepped in lockstep by one process (one vectorised controller call a tick);
+    32 or more amortise the controller's Python overhead."""
+    workers: int = 0
+    """Processes; 0 means one per available core."""
+    end: EndConfig = field(default_factory=EndConfig)

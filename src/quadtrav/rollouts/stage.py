@@ -1,0 +1,289 @@
+"""The ``rollouts`` stage: the quadruped walks every terrain of the configured sets.
+
+    python -m quadtrav.rollouts [--params params.yaml] [rollouts.key=value ...]
+
+Reads ``data/terrains`` (from the ``terrain`` stage) and writes one trajectory file per
+terrain, ``data/rollouts/<map>.npz`` (see :mod:`quadtrav.rollouts.records`), plus the
+summary ``reports/rollouts.json`` (DVC metrics: per set, trials, samples, end reasons,
+simulated and wall seconds). Terrains are simulated in parallel processes, with a progress
+bar in simulated seconds per wall second.
+
+Resuming: each file records the hash of everything its trajectories depend on (the
+heightmap's bytes, the robot and the rollout config). A file whose hash matches is kept,
+so a stage that was interrupted (DVC keeps the output: ``persist: true``) resumes with the
+terrains it has not done; files of other configs or of maps no longer in a set are replaced
+or removed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import multiprocessing
+import os
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+from pathlib import Path
+
+from tqdm import tqdm
+
+from quadtrav import tracking
+from quadtrav.atomic import write_json
+from quadtrav.config import flatten, load_params, section
+from quadtrav.errors import QuadtravError, run_main
+from quadtrav.figures import save_png
+from quadtrav.heightmap import SUFFIX, Heightmap
+from quadtrav.robot import RobotConfig
+from quadtrav.rollouts.config import RolloutsConfig
+from quadtrav.rollouts.figure import end_reasons_figure, trajectories_figure
+from quadtrav.rollouts.records import END_REASONS, TerrainRollouts
+from quadtrav.rollouts.trials import walk_terrain
+
+TERRAIN_DIR = Path("data/terrains")
+OUT_DIR = Path("data/rollouts")
+SUMMARY_FILE = Path("reports/rollouts.json")
+FIGURE_DIR = Path("reports/rollouts")
+FIGURE_SET = "test"
+"""The set whose terrains get a trajectory figure (every family is in it)."""
+
+
+def available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def code_hash() -> str:
+    """Hash of the code trajectories depend on: the robot package, the trial logic and the
+    MuJoCo version (so changed code is never resumed from old files)."""
+    import mujoco
+
+    import quadtrav.robot
+    import quadtrav.rollouts.trials
+
+    digest = hashlib.sha256(mujoco.__version__.encode())
+    robot_dir = Path(quadtrav.robot.__file__).parent
+    for source in [*sorted(robot_dir.glob("*.py")), Path(quadtrav.rollouts.trials.__file__)]:
+        digest.update(source.name.encode())
+        digest.update(source.read_bytes())
+    return digest.hexdigest()
+
+
+def config_hash(heightmap_file: Path, robot: RobotConfig, cfg: RolloutsConfig,
+                code: str) -> str:
+    """Hash of everything a terrain's trajectories depend on. Not the worker count, the sets
+    or the batch size: a trial's trajectory is bitwise the same in any batch (tested)."""
+    rollout = asdict(cfg)
+    for key in ("workers", "sets", "batch_size"):
+        rollout.pop(key)
+    payload = json.dumps({"robot": robot.to_dict(), "rollouts": rollout, "code": code},
+                         sort_keys=True)
+    digest = hashlib.sha256(heightmap_file.read_bytes())
+    digest.update(payload.encode())
+    return digest.hexdigest()
+
+
+def terrains_of(sets: list[str], terrain_dir: Path) -> tuple[dict[str, list[str]], dict[str, Path]]:
+    """The map names of every set, and each unique map's heightmap file."""
+    index_file = terrain_dir / "index.json"
+    try:
+        index = json.loads(index_file.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise QuadtravError(index_file, f"cannot read the terrain index ({exc}); "
+                                        "run the terrain stage first") from exc
+    members, files = {}, {}
+    for set_name in sets:
+        if set_name not in index:
+            raise QuadtravError("params.yaml: rollouts.sets", f"no terrain set '{set_name}' in "
+                                f"{index_file} (has: {', '.join(index)})")
+        members[set_name] = [entry["name"] for entry in index[set_name]]
+        for entry in index[set_name]:
+            files.setdefault(entry["name"], terrain_dir / entry["file"])
+    return members, files
+
+
+def heightmap_file_of(meta: dict, terrain_dir: Path = TERRAIN_DIR) -> Path:
+    """The heightmap a trajectory file was made on, found through the terrain index."""
+    name = meta.get("map")
+    index_file = terrain_dir / "index.json"
+    try:
+        index = json.loads(index_file.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise QuadtravError(index_file, f"cannot read the terrain index ({exc})") from exc
+    for entries in index.values():
+        for entry in entries:
+            if entry["name"] == name:
+                return terrain_dir / entry["file"]
+    raise QuadtravError(index_file, f"has no map '{name}'")
+
+
+def _walk(job: tuple[str, Path, Path, dict, dict, str]) -> tuple[str, dict, float]:
+    """Worker: walk one terrain and write its file; returns (map, meta, wall seconds)."""
+    name, heightmap_file, out_file, robot_dict, cfg_dict, digest = job
+    started = time.perf_counter()
+    heightmap = Heightmap.load(heightmap_file)
+    robot = RobotConfig.from_dict(robot_dict)
+    cfg = section_from_dict(cfg_dict)
+    rollouts = walk_terrain(heightmap, robot, cfg, int(heightmap.meta.get("seed", 0)))
+    rollouts.meta.update({"config_hash": digest, "family": heightmap.meta.get("family")})
+    rollouts.save(out_file)
+    return name, rollouts.meta, time.perf_counter() - started
+
+
+def section_from_dict(cfg_dict: dict) -> RolloutsConfig:
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(RolloutsConfig), cfg_dict))
+
+
+def is_done(out_file: Path, digest: str) -> bool:
+    """Whether ``out_file`` is a complete trajectory file made with this exact config."""
+    try:
+        return TerrainRollouts.load(out_file).meta.get("config_hash") == digest
+    except QuadtravError:
+        return False
+
+
+def draw_figures(members: dict[str, list[str]], files: dict[str, Path], out_dir: Path,
+                 figure_dir: Path) -> list[Path]:
+    """Trajectories over the terrains of one set, and end reasons per family."""
+    per_family: dict[str, Counter[str]] = {}
+    difficulty_falls = []
+    for name, heightmap_file in files.items():
+        heightmap = Heightmap.load(heightmap_file)
+        rollouts = TerrainRollouts.load(out_dir / f"{name}{SUFFIX}")
+        family = str(heightmap.meta.get("family", "imported"))
+        per_family.setdefault(family, Counter()).update(rollouts.end_counts())
+        ends = rollouts.end_counts()
+        difficulty_falls.append((float(heightmap.meta.get("difficulty", 0.0)),
+                                 ends["fell"] / max(rollouts.n_trials, 1)))
+    shown = members.get(FIGURE_SET) or next(iter(members.values()))
+    maps = [(Heightmap.load(files[n]), TerrainRollouts.load(out_dir / f"{n}{SUFFIX}"))
+            for n in shown]
+    return [
+        save_png(trajectories_figure(maps), figure_dir / "trajectories.png", dpi=80),
+        save_png(end_reasons_figure({f: dict(c) for f, c in per_family.items()},
+                                    difficulty_falls), figure_dir / "end_reasons.png"),
+    ]
+
+
+def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
+        out_dir: Path = OUT_DIR, summary_file: Path = SUMMARY_FILE,
+        figure_dir: Path = FIGURE_DIR) -> dict:
+    """Walk every terrain not already done; write the summary; return it."""
+    loaded = load_params(params, overrides)
+    cfg = section(loaded, "rollouts", RolloutsConfig, where=params)
+    robot = robot_config(loaded, params)
+    members, files = terrains_of(cfg.sets, terrain_dir)
+    for heightmap_file in files.values():
+        Heightmap.load(heightmap_file)  # fail fast, before any simulation, on a bad map
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    code = code_hash()
+    digests = {name: config_hash(path, robot, cfg, code) for name, path in files.items()}
+    for stale in out_dir.glob(f"*{SUFFIX}"):
+        if stale.stem not in files:
+            stale.unlink()
+    for partial in out_dir.glob(".*.tmp"):  # left by a run that was killed mid-write
+        partial.unlink()
+    todo = [name for name in files if not is_done(out_dir / f"{name}{SUFFIX}", digests[name])]
+    workers = cfg.workers or available_cores()
+    print(f"rollouts: {len(files)} terrains, {len(files) - len(todo)} already done, "
+          f"{len(todo)} to walk on {min(workers, max(len(todo), 1))} process(es)")
+
+    wall: dict[str, float] = {}
+    started = time.perf_counter()
+    if todo:
+        jobs = [(name, files[name], out_dir / f"{name}{SUFFIX}", robot.to_dict(), asdict(cfg),
+                 digests[name]) for name in todo]
+        context = multiprocessing.get_context("spawn")
+        simulated = 0.0
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool, \
+                tqdm(total=len(jobs), unit="terrain", desc="rollouts") as bar:
+            futures = [pool.submit(_walk, job) for job in jobs]
+            for future in as_completed(futures):
+                name, meta, seconds = future.result()
+                wall[name] = seconds
+                simulated += meta["simulated_s"]
+                speed = simulated / (time.perf_counter() - started)
+                bar.set_postfix_str(f"{simulated:.0f} sim-s, {speed:.1f} sim-s per wall-s")
+                bar.update()
+    elapsed = time.perf_counter() - started
+
+    summary = summarise(members, out_dir, wall, elapsed)
+    write_json(summary_file, summary)
+    figures = draw_figures(members, files, out_dir, figure_dir)
+    with tracking.start_run("rollouts", params=flatten({"rollouts": asdict(cfg),
+                                                         "robot": robot.to_dict()})):
+        import mlflow
+
+        mlflow.log_metrics(flatten({k: v for k, v in summary.items() if k != "sets"}))
+        for set_name, stats in summary["sets"].items():
+            mlflow.log_metrics({f"{set_name}.{key}": value for key, value in stats.items()
+                                if not isinstance(value, dict)})
+        mlflow.log_artifact(str(summary_file))
+        for figure in figures:
+            mlflow.log_artifact(str(figure), artifact_path="figures")
+    total = summary["simulated_s"]
+    print(f"rollouts: {summary['samples']} samples, {total:.0f} sim-s in {elapsed:.0f} s wall "
+          f"({total / max(elapsed, 1e-9):.0f}x real time this run) -> {out_dir}/")
+    return summary
+
+
+def robot_config(cfg, where: Path) -> RobotConfig:
+    """The ``robot`` section as a :class:`RobotConfig`; a missing or unknown key is one error."""
+    try:
+        return RobotConfig.from_dict(section_dict(cfg, "robot", where))
+    except ValueError as exc:
+        raise QuadtravError(f"{where}: robot", str(exc)) from exc
+
+
+def section_dict(cfg, key: str, where: Path) -> dict:
+    from omegaconf import OmegaConf
+
+    if key not in cfg:
+        raise QuadtravError(f"{where}: {key}", "section missing")
+    return OmegaConf.to_container(cfg[key], resolve=True)
+
+
+def summarise(members: dict[str, list[str]], out_dir: Path, wall: dict[str, float],
+              elapsed: float) -> dict:
+    """Per set: trials, samples, end reasons, simulated seconds; and this run's wall time."""
+    per_map = {}
+    for name in {n for names in members.values() for n in names}:
+        rollouts = TerrainRollouts.load(out_dir / f"{name}{SUFFIX}")
+        per_map[name] = (rollouts.n_trials, rollouts.n_samples, rollouts.end_counts(),
+                         float(rollouts.end_time.sum()))
+    sets = {}
+    for set_name, names in members.items():
+        ends: Counter[str] = Counter({reason: 0 for reason in END_REASONS})
+        for name in names:
+            ends.update(per_map[name][2])
+        sets[set_name] = {
+            "terrains": len(names),
+            "trials": sum(per_map[n][0] for n in names),
+            "samples": sum(per_map[n][1] for n in names),
+            "simulated_s": round(sum(per_map[n][3] for n in names), 1),
+            "wall_s": round(sum(wall.get(n, 0.0) for n in names), 1),
+            "end_reasons": dict(ends),
+        }
+    return {
+        "sets": sets,
+        "samples": sum(v[1] for v in per_map.values()),
+        "simulated_s": round(sum(v[3] for v in per_map.values()), 1),
+        "wall_s": round(elapsed, 1),
+        "terrains_walked": len(wall),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m quadtrav.rollouts", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--params", type=Path, default=Path("params.yaml"))
+    parser.add_argument("overrides", nargs="*", help="key=value, e.g. rollouts.trials_per_map=4")
+    args = parser.parse_args(argv)
+    run_main(lambda: run(args.params, args.overrides))

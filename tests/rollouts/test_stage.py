@@ -1,0 +1,126 @@
+"""The rollouts stage as users run it: summary, resume after a kill, bad input."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from quadtrav.rollouts.records import TerrainRollouts
+
+from ..conftest import assert_one_line_error, run_module, tiny_params
+
+
+def stage(root: Path) -> subprocess.CompletedProcess:
+    return run_module("quadtrav.rollouts", cwd=root)
+
+
+def rollout_bytes(root: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted((root / "data/rollouts").glob("*.npz"))}
+
+
+def test_walks_every_unique_terrain_once_and_summarises(tiny_project: Path):
+    result = stage(tiny_project)
+    assert result.returncode == 0, result.stderr
+    index = json.loads((tiny_project / "data/terrains/index.json").read_text())
+    unique = {entry["name"] for entries in index.values() for entry in entries}
+    assert set(p.stem for p in (tiny_project / "data/rollouts").glob("*.npz")) == unique
+    summary = json.loads((tiny_project / "reports/rollouts.json").read_text())
+    assert set(summary["sets"]) == {"train60", "train12", "val", "test"}
+    for set_name, stats in summary["sets"].items():
+        assert stats["trials"] == 3 * len(index[set_name])
+        assert sum(stats["end_reasons"].values()) == stats["trials"]
+        assert 0 < stats["simulated_s"] <= stats["trials"] * 3.0
+        assert stats["samples"] >= stats["simulated_s"] * 20 * 0.9
+    assert summary["samples"] == sum(TerrainRollouts.load(p).n_samples
+                                     for p in (tiny_project / "data/rollouts").glob("*.npz"))
+    assert "sim-s per wall-s" in result.stderr
+
+
+def test_second_run_keeps_finished_terrains(tiny_project: Path):
+    assert stage(tiny_project).returncode == 0
+    before = rollout_bytes(tiny_project)
+    again = stage(tiny_project)
+    assert "8 already done, 0 to walk" in again.stdout
+    assert rollout_bytes(tiny_project) == before
+
+
+def test_changed_config_walks_again(tiny_project: Path):
+    assert stage(tiny_project).returncode == 0
+    (tiny_project / "params.yaml").write_text(tiny_params(speed_mps=0.3))
+    result = stage(tiny_project)
+    assert "0 already done, 8 to walk" in result.stdout
+
+
+@pytest.mark.slow
+def test_killed_stage_resumes_to_the_same_files(tiny_project: Path, tmp_path: Path):
+    import shutil
+
+    reference = tmp_path / "reference"
+    shutil.copytree(tiny_project, reference)
+    assert stage(reference).returncode == 0
+
+    process = subprocess.Popen([sys.executable, "-m", "quadtrav.rollouts"], cwd=tiny_project,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               start_new_session=True)
+    deadline = time.monotonic() + 300
+    out = tiny_project / "data/rollouts"
+    while time.monotonic() < deadline and len(list(out.glob("*.npz"))) < 3:
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    done = len(list(out.glob("*.npz")))
+    assert 3 <= done < 8, f"kill came too late to test resuming ({done} of 8 done)"
+
+    resumed = stage(tiny_project)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{done} already done" in resumed.stdout
+    assert rollout_bytes(tiny_project) == rollout_bytes(reference)
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no temp files left
+
+
+def test_corrupt_heightmap_is_one_error_before_any_simulation(tiny_project: Path):
+    victim = next((tiny_project / "data/terrains/val").glob("*.npz"))
+    victim.write_bytes(b"not a heightmap")
+    result = stage(tiny_project)
+    assert_one_line_error(result, victim.name, "cannot read heightmap")
+    assert not list(tiny_project.glob("data/rollouts/*.npz"))
+
+
+def test_missing_terrains_are_named(tmp_path: Path):
+    (tmp_path / "params.yaml").write_text(tiny_params())
+    result = stage(tmp_path)
+    assert_one_line_error(result, "index.json", "run the terrain stage first")
+
+
+def test_unknown_set_is_named(tiny_project: Path):
+    result = run_module("quadtrav.rollouts", "rollouts.sets=[train60, nope]", cwd=tiny_project)
+    assert_one_line_error(result, "rollouts.sets", "no terrain set 'nope'")
+
+
+def test_render_trial(tiny_project: Path):
+    assert stage(tiny_project).returncode == 0
+    rollout = next((tiny_project / "data/rollouts").glob("*.npz"))
+    result = run_module("quadtrav.cli", "render-trial", str(rollout), "--trial", "0",
+                        "--out", "trial.gif", "--width", "160", "--height", "120",
+                        "--every", "10", cwd=tiny_project)
+    if "no offscreen renderer" in result.stderr:
+        assert_one_line_error(result, "no offscreen renderer")
+        pytest.skip("no EGL or OSMesa here: the one-line message was checked instead")
+    assert result.returncode == 0, result.stderr
+    assert "largest deviation from the recorded base path 0.0000 m" in result.stdout
+    from PIL import Image
+
+    with Image.open(tiny_project / "trial.gif") as gif:
+        assert gif.n_frames >= 5 and gif.size == (160, 120)
+
+
+def test_robot_config_typo_is_named(tiny_project: Path):
+    params = tiny_project / "params.yaml"
+    params.write_text(params.read_text().replace("foot_radius:", "foot_radios:"))
+    result = stage(tiny_project)
+    assert_one_line_error(result, "params.yaml: robot", "foot_radios")

@@ -1,0 +1,118 @@
+"""Trial logic: seeded starts, end conditions, determinism, and what gets recorded."""
+
+import numpy as np
+import pytest
+
+from quadtrav.config import compose
+from quadtrav.heightmap import Heightmap
+from quadtrav.robot import RobotConfig
+from quadtrav.rollouts.config import RolloutsConfig
+from quadtrav.rollouts.records import END_REASONS
+from quadtrav.rollouts.trials import end_reasons, start_poses, walk_terrain
+
+
+@pytest.fixture(scope="module")
+def robot() -> RobotConfig:
+    return RobotConfig.from_dict(dict(compose().robot))
+
+
+def flat(size_m=6.0, resolution=0.1) -> Heightmap:
+    n = int(round(size_m / resolution)) + 1
+    return Heightmap(np.zeros((n, n)), resolution, {"name": "flat"})
+
+
+def short(**changes) -> RolloutsConfig:
+    trials = changes.pop("trials_per_map", 3)
+    return RolloutsConfig(**{"trials_per_map": trials, "max_trials_per_map": trials,
+                             "simulated_s_per_map": 0.0, "duration_s": 2.0, "batch_size": 2,
+                             **changes})
+
+
+def test_starts_are_seeded_and_inside_the_margin():
+    cfg = short(trials_per_map=200)
+    starts = start_poses(flat(), cfg, map_seed=5)
+    np.testing.assert_array_equal(starts, start_poses(flat(), cfg, map_seed=5))
+    assert not np.array_equal(starts, start_poses(flat(), cfg, map_seed=6))
+    assert starts[:, :2].min() >= 1.0 and starts[:, :2].max() <= 5.0
+    assert -np.pi <= starts[:, 2].min() and starts[:, 2].max() < np.pi
+
+
+def test_end_reasons():
+    cfg = short()
+    pose = np.array([
+        [3.0, 3.0, 0.48, 0.0, 0.0, 0.0],         # walking
+        [0.3, 3.0, 0.48, 0.0, 0.0, 0.0],         # near the edge
+        [3.0, 3.0, 0.15, 0.0, 0.0, 0.0],         # base on the ground
+        [3.0, 3.0, 0.48, 1.2, 0.0, 0.0],         # rolled over
+        [3.0, 3.0, np.nan, 0.0, 0.0, 0.0],       # blew up
+    ])
+    velocity = np.zeros((5, 4))
+    reasons = [END_REASONS[r] if r >= 0 else None
+               for r in end_reasons(pose, velocity, flat(), cfg)]
+    assert reasons == [None, "left_map", "fell", "fell", "unstable"]
+
+
+def test_same_seed_same_trajectory(robot):
+    a = walk_terrain(flat(), robot, short(), map_seed=1)
+    b = walk_terrain(flat(), robot, short(), map_seed=1)
+    for key, value in a.arrays().items():
+        np.testing.assert_array_equal(value, b.arrays()[key], err_msg=key)
+    c = walk_terrain(flat(), robot, short(seed=9), map_seed=1)
+    assert not np.array_equal(a.pose, c.pose)
+
+
+def test_a_trial_does_not_depend_on_its_batch(robot):
+    alone = walk_terrain(flat(), robot, short(batch_size=1), map_seed=1)
+    batched = walk_terrain(flat(), robot, short(batch_size=3), map_seed=1)
+    np.testing.assert_array_equal(alone.pose, batched.pose)
+
+
+def test_records_at_the_record_rate_with_command(robot):
+    rollouts = walk_terrain(flat(), robot, short(duration_s=2.0, trials_per_map=1), map_seed=1)
+    rows = rollouts.samples_of(0)
+    t = rollouts.t[rows]
+    np.testing.assert_allclose(np.diff(t), 0.05, atol=1e-6)
+    assert rollouts.end_reason[0] == END_REASONS.index("timeout")
+    assert rollouts.end_time[0] == pytest.approx(2.0)
+    assert t[-1] == pytest.approx(2.0)
+    np.testing.assert_allclose(rollouts.command[rows], [[0.45, 0.0]] * len(t))
+    heading = rollouts.pose[rows][-1, 5]
+    advance = np.dot(rollouts.pose[rows][-1, :2] - rollouts.pose[rows][0, :2],
+                     [np.cos(heading), np.sin(heading)])
+    assert advance > 0.4  # it walks forward (start-up included)
+
+
+def test_leaving_the_map_ends_the_trial(robot):
+    cfg = short(trials_per_map=4, duration_s=20.0, batch_size=4)
+    rollouts = walk_terrain(flat(size_m=4.0), robot, cfg, map_seed=3)
+    assert set(rollouts.end_reason) == {END_REASONS.index("left_map")}
+    assert (rollouts.end_time < 20.0).all()
+
+
+def test_more_trials_keep_the_earlier_starts():
+    few = start_poses(flat(), short(trials_per_map=5), map_seed=2)
+    many = start_poses(flat(), short(trials_per_map=9), map_seed=2)
+    np.testing.assert_array_equal(many[:5], few)
+
+
+def test_trials_needed_prefix_rule():
+    from quadtrav.rollouts.trials import trials_needed
+
+    cfg = RolloutsConfig(trials_per_map=2, simulated_s_per_map=10.0, max_trials_per_map=6)
+    assert trials_needed(np.array([4.0, 4.0, 4.0, 4.0]), cfg) == 3   # 12 s >= 10 s
+    assert trials_needed(np.array([20.0, 1.0, 1.0]), cfg) == 2        # the minimum
+    assert trials_needed(np.array([1.0] * 9), cfg) == 6               # the cap
+
+
+def test_budget_gives_hard_maps_more_trials_and_is_batch_independent(robot):
+    rng = np.random.default_rng(0)
+    pit = Heightmap(rng.uniform(-0.25, 0.25, size=(61, 61)), 0.1)  # +-0.25 m rubble: falls
+    cfg = short(trials_per_map=2, simulated_s_per_map=12.0, duration_s=6.0, batch_size=2)
+    cfg = RolloutsConfig(**{**cfg.__dict__, "max_trials_per_map": 50})
+    easy = walk_terrain(flat(size_m=12.0), robot, cfg, map_seed=1)
+    hard = walk_terrain(pit, robot, cfg, map_seed=1)
+    assert easy.end_time.sum() >= 12.0 and hard.end_time.sum() >= 12.0
+    assert hard.n_trials > easy.n_trials
+    wide = walk_terrain(pit, robot, RolloutsConfig(**{**cfg.__dict__, "batch_size": 7}), 1)
+    np.testing.assert_array_equal(wide.pose, hard.pose)
+    np.testing.assert_array_equal(wide.end_time, hard.end_time)
