@@ -1,0 +1,18 @@
+# Labels and patches. A sample is traversable when the robot advanced along its heading,
+# over the next window_s, at least threshold_share of what it achieves on flat ground in the
+# same window (measured by simulation each run: see reports/dataset.json "calibration"),
+# and did not fall within the window.
+sets: [train60, train12, val, test]
+label:
+  window_s: 1.5          # IDSIA's window
+  threshold_share: 0.5
+  warmup_s: 1.0          # start-up transient dropped
+patch:
+  size: 32               # 32 x 32 samples: the CNN's input
+  side_m: 1.6            # 0.05 m per sample, the map resolution
+  ahead_m: 0.3           # covers 0.5 m behind the base centre to 1.1 m ahead
+calibration:
+  robots: 8
+  duration_s: 10.0
+balance: none            # or undersample (explicit, seeded); never silent
+seed: 0

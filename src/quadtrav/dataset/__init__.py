@@ -1,0 +1,1 @@
+"""Labeled heightmap patches from the rollouts (the ``dataset`` stage)."""

@@ -1,0 +1,3 @@
+from quadtrav.dataset.stage import main
+
+main()

@@ -1,0 +1,47 @@
+"""The ``dataset`` section of the config: how trajectories become labeled patches."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class LabelConfig:
+    window_s: float = 1.5
+    """Advancement is measured over this window after each sample (IDSIA: about 1.5 s)."""
+    threshold_share: float = 0.5
+    """Traversable: advanced at least this share of what the robot achieves on flat ground
+    in the same window (calibrated by simulation, see :mod:`quadtrav.dataset.calibrate`)."""
+    warmup_s: float = 1.0
+    """Samples this soon after a trial's start are dropped (the start-up transient)."""
+
+
+@dataclass
+class PatchConfig:
+    size: int = 32
+    """Patch side in samples (P x P)."""
+    side_m: float = 1.6
+    """Patch side in metres (so 0.05 m per patch sample by default, the map resolution)."""
+    ahead_m: float = 0.3
+    """The patch centre lies this far ahead of the robot: it covers 0.5 m behind the base
+    centre to 1.1 m ahead, the ground under the robot and where it walks in the window."""
+
+
+@dataclass
+class CalibrationConfig:
+    robots: int = 8
+    """Robots walked on flat ground to calibrate the flat-ground advancement."""
+    duration_s: float = 10.0
+    """Their walk, the first ``warmup_s`` of it not counted."""
+
+
+@dataclass
+class DatasetConfig:
+    sets: list[str] = field(default_factory=lambda: ["train60", "train12", "val", "test"])
+    label: LabelConfig = field(default_factory=LabelConfig)
+    patch: PatchConfig = field(default_factory=PatchConfig)
+    calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
+    balance: str = "none"
+    """'none' keeps every labeled sample; 'undersample' drops samples of the larger class at
+    random (seeded) until the classes are equal, per set. Never applied silently."""
+    seed: int = 0

@@ -1,0 +1,38 @@
+"""Example patches of each class, as the CNN sees them (robot at left centre, facing right)."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from quadtrav.dataset.config import PatchConfig
+from quadtrav.dataset.patches import patch_offsets
+from quadtrav.dataset.records import PatchSet
+
+
+def examples_figure(patch_set: PatchSet, cfg: PatchConfig, per_class: int = 8,
+                    seed: int = 0) -> Figure:
+    """Random patches of both classes, one row per class, with family and advancement."""
+    rng = np.random.default_rng(seed)
+    u, v = patch_offsets(cfg)
+    extent = (u.min(), u.max(), v.min(), v.max())
+    fig, axes = plt.subplots(2, per_class, figsize=(1.6 * per_class, 4.0), squeeze=False)
+    for row, (label, title) in enumerate([(1, "traversable"), (0, "not traversable")]):
+        chosen = np.flatnonzero(patch_set.label == label)
+        chosen = rng.choice(chosen, min(per_class, len(chosen)), replace=False)
+        for ax in axes[row]:
+            ax.set_axis_off()
+        for ax, i in zip(axes[row], chosen, strict=False):
+            patch = patch_set.patches[i].astype(np.float32)
+            ax.imshow(patch, origin="lower", extent=extent, cmap="terrain",
+                      vmin=-0.4, vmax=0.4)
+            ax.plot([0], [0], marker=">", color="red", markersize=5)
+            family = patch_set.meta["families"][patch_set.family[i]]
+            ax.set_title(f"{family}\n{patch_set.advancement[i]:.2f} m", fontsize=7)
+        axes[row][0].text(-0.15, 0.5, title, transform=axes[row][0].transAxes, rotation=90,
+                          va="center", ha="right", fontsize=9)
+    fig.suptitle(f"{patch_set.meta['set']}: example patches ({cfg.side_m:g} m, heights -0.4..0.4 m"
+                 f" relative to the robot; red: robot, facing +x)", fontsize=9)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,179 @@
+"""The ``dataset`` stage: label the rollouts and cut the heightmap patches they describe.
+
+    python -m quadtrav.dataset [--params params.yaml] [dataset.key=value ...]
+
+Reads ``data/terrains`` and ``data/rollouts``; writes one patch file per terrain set,
+``data/datasets/<set>.npz`` (see :mod:`quadtrav.dataset.records`), the class balance per
+set and family to ``reports/dataset.json`` (DVC metrics) and example patches of each class
+to ``reports/dataset/examples.png``. Splits are the terrain sets: a set's patches come
+from its own terrains only, never from shuffling patches between sets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from quadtrav import tracking
+from quadtrav.atomic import write_json
+from quadtrav.config import flatten, load_params, section
+from quadtrav.dataset.calibrate import flat_advancement
+from quadtrav.dataset.config import DatasetConfig
+from quadtrav.dataset.figure import examples_figure
+from quadtrav.dataset.labels import label_samples
+from quadtrav.dataset.patches import extract
+from quadtrav.dataset.records import PatchSet
+from quadtrav.errors import QuadtravError, run_main
+from quadtrav.figures import save_png
+from quadtrav.heightmap import SUFFIX, Heightmap
+from quadtrav.rollouts.config import RolloutsConfig
+from quadtrav.rollouts.records import TerrainRollouts
+from quadtrav.rollouts.stage import robot_config, terrains_of
+
+TERRAIN_DIR = Path("data/terrains")
+ROLLOUT_DIR = Path("data/rollouts")
+OUT_DIR = Path("data/datasets")
+METRICS_FILE = Path("reports/dataset.json")
+FIGURE_FILE = Path("reports/dataset/examples.png")
+
+
+def terrain_patches(name: str, heightmap_file: Path, rollout_dir: Path, cfg: DatasetConfig,
+                    flat: float, record_hz: float) -> dict[str, np.ndarray]:
+    """Labeled patches of one terrain."""
+    heightmap = Heightmap.load(heightmap_file)
+    rollouts = TerrainRollouts.load(rollout_dir / f"{name}{SUFFIX}")
+    if rollouts.meta.get("map") != name:
+        raise QuadtravError(rollout_dir / f"{name}{SUFFIX}",
+                            f"holds rollouts of '{rollouts.meta.get('map')}', not '{name}'")
+    labels = label_samples(rollouts, cfg.label, flat, record_hz)
+    pose = rollouts.pose[labels.rows].astype(np.float64)
+    patches = extract(heightmap, pose[:, 0], pose[:, 1], pose[:, 5], cfg.patch)
+    return {
+        "patches": patches.astype(np.float16), "label": labels.label.astype(np.int8),
+        "advancement": labels.advancement.astype(np.float32),
+        "pose": pose[:, [0, 1, 5]].astype(np.float32),
+        "family": str(heightmap.meta.get("family", "unknown")),
+    }
+
+
+def balanced(rows: np.ndarray, label: np.ndarray, seed: int) -> np.ndarray:
+    """Seeded undersampling of the larger class to the size of the smaller."""
+    rng = np.random.default_rng(seed)
+    positive, negative = rows[label == 1], rows[label == 0]
+    keep = min(len(positive), len(negative))
+    chosen = np.concatenate([rng.choice(positive, keep, replace=False),
+                             rng.choice(negative, keep, replace=False)])
+    return np.sort(chosen)
+
+
+def assemble(set_name: str, names: list[str], per_terrain: dict[str, dict], cfg: DatasetConfig,
+             meta: dict) -> PatchSet:
+    families = sorted({per_terrain[n]["family"] for n in names})
+    parts = [per_terrain[n] for n in names]
+    terrain = np.concatenate([np.full(len(p["label"]), i) for i, p in enumerate(parts)])
+    family = np.concatenate([np.full(len(p["label"]), families.index(p["family"]))
+                             for p in parts])
+    arrays = {key: np.concatenate([p[key] for p in parts])
+              for key in ("patches", "label", "advancement", "pose")}
+    if cfg.balance == "undersample":
+        keep = balanced(np.arange(len(arrays["label"])), arrays["label"], cfg.seed)
+        arrays = {key: value[keep] for key, value in arrays.items()}
+        terrain, family = terrain[keep], family[keep]
+    return PatchSet(**arrays, terrain=terrain, family=family,
+                    meta={**meta, "set": set_name, "terrains": names, "families": families})
+
+
+def balance_report(patch_set: PatchSet) -> dict:
+    families = patch_set.meta["families"]
+    per_family = {}
+    for i, family in enumerate(families):
+        labels = patch_set.label[patch_set.family == i]
+        per_family[family] = {"samples": int(len(labels)),
+                              "traversable_share": round(float(labels.mean()), 4)}
+    return {"samples": len(patch_set), "traversable_share": round(patch_set.traversable_share, 4),
+            "families": per_family}
+
+
+def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
+        rollout_dir: Path = ROLLOUT_DIR, out_dir: Path = OUT_DIR,
+        metrics_file: Path = METRICS_FILE, figure_file: Path = FIGURE_FILE) -> dict:
+    loaded = load_params(params, overrides)
+    cfg = section(loaded, "dataset", DatasetConfig, where=params)
+    if cfg.balance not in ("none", "undersample"):
+        raise QuadtravError(f"{params}: dataset.balance", "must be 'none' or 'undersample'")
+    rollouts_cfg = section(loaded, "rollouts", RolloutsConfig, where=params)
+    robot = robot_config(loaded, params)
+    members, files = terrains_of(cfg.sets, terrain_dir)
+    for name in files:  # every input present before the slow work starts
+        if not (rollout_dir / f"{name}{SUFFIX}").is_file():
+            raise QuadtravError(rollout_dir / f"{name}{SUFFIX}",
+                                "no such rollout file (run the rollouts stage first)")
+
+    started = time.perf_counter()
+    calibration = flat_advancement(robot, rollouts_cfg, cfg.label, cfg.calibration)
+    print(f"dataset: flat-ground advancement {calibration['flat_advancement_m']:.3f} m in "
+          f"{cfg.label.window_s:g} s ({calibration['flat_speed_mps']:.3f} m/s commanded "
+          f"{rollouts_cfg.speed_mps:g}); traversable from "
+          f"{cfg.label.threshold_share * calibration['flat_advancement_m']:.3f} m")
+    per_terrain = {
+        name: terrain_patches(name, path, rollout_dir, cfg, calibration["flat_advancement_m"],
+                              rollouts_cfg.record_hz)
+        for name, path in tqdm(files.items(), desc="dataset", unit="terrain")
+    }
+    digest = hashlib.sha256()
+    for name in sorted(files):
+        digest.update((rollout_dir / f"{name}{SUFFIX}").read_bytes())
+    meta = {"patch": asdict(cfg.patch), "label": asdict(cfg.label), "balance": cfg.balance,
+            "calibration": calibration, "rollouts_sha256": digest.hexdigest()}
+
+    report: dict = {"calibration": calibration, "sets": {}}
+    sets = {}
+    for set_name, names in members.items():
+        patch_set = assemble(set_name, names, per_terrain, cfg, meta)
+        if len(patch_set) == 0 and cfg.balance == "undersample":
+            raise QuadtravError(f"{params}: dataset.balance", f"set '{set_name}' has samples of "
+                                "one class only: undersampling would leave none")
+        if len(patch_set) == 0:
+            raise QuadtravError(f"{params}: dataset.sets", f"set '{set_name}' has no labeled "
+                                "samples (trials too short for the label window?)")
+        patch_set.save(out_dir / f"{set_name}{SUFFIX}")
+        sets[set_name] = patch_set
+        report["sets"][set_name] = balance_report(patch_set)
+    total = sum(len(s) for s in sets.values() if s.meta["set"] != "train12")
+    positives = sum(int(s.label.sum()) for s in sets.values() if s.meta["set"] != "train12")
+    report["traversable_share"] = round(positives / max(total, 1), 4)
+    write_json(metrics_file, report)
+    first = next(iter(sets.values()))
+    save_png(examples_figure(first, cfg.patch), figure_file)
+    seconds = time.perf_counter() - started
+
+    with tracking.start_run("dataset", params=flatten({"dataset": asdict(cfg)})):
+        import mlflow
+
+        mlflow.log_metrics(flatten({"calibration": {k: v for k, v in calibration.items()
+                                                    if isinstance(v, (int, float))}}))
+        for set_name, stats in report["sets"].items():
+            mlflow.log_metrics({f"{set_name}.samples": stats["samples"],
+                                f"{set_name}.traversable_share": stats["traversable_share"]})
+        mlflow.log_metric("wall_s", seconds)
+        mlflow.log_artifact(str(metrics_file))
+        mlflow.log_artifact(str(figure_file), artifact_path="figures")
+    print("dataset: " + ", ".join(
+        f"{name} {stats['samples']} ({100 * stats['traversable_share']:.0f}% traversable)"
+        for name, stats in report["sets"].items()) + f" -> {out_dir}/ in {seconds:.0f} s")
+    return report
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m quadtrav.dataset", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--params", type=Path, default=Path("params.yaml"))
+    parser.add_argument("overrides", nargs="*", help="key=value, e.g. dataset.label.window_s=2")
+    args = parser.parse_args(argv)
+    run_main(lambda: run(args.params, args.overrides))

@@ -1,0 +1,91 @@
+"""The label function: advancement over the window against the flat-ground threshold."""
+
+import numpy as np
+
+from quadtrav.dataset.config import LabelConfig
+from quadtrav.dataset.labels import label_samples
+from quadtrav.rollouts.records import END_REASONS, TerrainRollouts
+
+HZ = 20.0
+CFG = LabelConfig(window_s=1.5, threshold_share=0.5, warmup_s=1.0)
+FLAT = 0.66  # metres in 1.5 s on flat ground
+
+
+def trials(*specs) -> TerrainRollouts:
+    """Trials from (speeds per sample along +x as a function of t, duration, end reason)."""
+    columns = {k: [] for k in ("trial", "t", "pose")}
+    ends, end_times = [], []
+    for i, (speed, duration, reason) in enumerate(specs):
+        t = np.arange(int(round(duration * HZ)) + 1) / HZ
+        x = np.concatenate([[0.0], np.cumsum(speed(t[1:]) / HZ)])
+        pose = np.zeros((len(t), 6))
+        pose[:, 0] = 1.0 + x
+        columns["trial"].append(np.full(len(t), i))
+        columns["t"].append(t)
+        columns["pose"].append(pose)
+        ends.append(END_REASONS.index(reason))
+        end_times.append(duration)
+    n = sum(len(t) for t in columns["t"])
+    return TerrainRollouts(
+        trial=np.concatenate(columns["trial"]), t=np.concatenate(columns["t"]),
+        pose=np.concatenate(columns["pose"]), velocity=np.zeros((n, 4)),
+        command=np.zeros((n, 2)), start=np.zeros((len(specs), 3)),
+        end_reason=np.array(ends), end_time=np.array(end_times))
+
+
+def walking(t):
+    return np.full_like(t, 0.44)
+
+
+def stopped(t):
+    return np.zeros_like(t)
+
+
+def test_walking_is_traversable_and_stalled_is_not():
+    result = label_samples(trials((walking, 10.0, "timeout"), (stopped, 10.0, "timeout")),
+                           CFG, FLAT, HZ)
+    first = result.rows < 201
+    assert result.label[first].all()
+    assert not result.label[~first].any()
+    np.testing.assert_allclose(result.advancement[first], 0.66, atol=1e-9)
+
+
+def test_threshold_is_a_share_of_flat_ground():
+    def slow(t):  # 0.2 m/s: 0.3 m in the window, below half of 0.66
+        return np.full_like(t, 0.2)
+
+    def fair(t):  # 0.25 m/s: 0.375 m, above
+        return np.full_like(t, 0.25)
+
+    result = label_samples(trials((slow, 5.0, "timeout"), (fair, 5.0, "timeout")), CFG, FLAT,
+                           HZ)
+    first = result.rows < 101
+    assert not result.label[first].any() and result.label[~first].all()
+
+
+def test_warmup_and_window_past_the_end_are_dropped():
+    rollouts = trials((walking, 5.0, "timeout"))
+    result = label_samples(rollouts, CFG, FLAT, HZ)
+    t = rollouts.t[result.rows]
+    assert t.min() == 1.0
+    assert t.max() == 5.0 - 1.5  # the last sample whose window ends inside the trial
+    assert len(result.rows) == len(np.arange(1.0, 3.5 + 1e-9, 0.05))
+
+
+def test_fall_within_the_window_is_not_traversable():
+    rollouts = trials((walking, 6.0, "fell"))
+    result = label_samples(rollouts, CFG, FLAT, HZ)
+    t = rollouts.t[result.rows]
+    assert (result.label == (t < 6.0 - 1.5)).all()
+    assert t.max() == 6.0  # samples up to the fall are labelled, not dropped
+
+
+def test_left_map_window_past_the_end_is_dropped():
+    rollouts = trials((walking, 6.0, "left_map"))
+    t = rollouts.t[label_samples(rollouts, CFG, FLAT, HZ).rows]
+    assert t.max() == 6.0 - 1.5
+
+
+def test_unstable_trials_are_dropped_whole():
+    result = label_samples(trials((walking, 6.0, "unstable")), CFG, FLAT, HZ)
+    assert len(result.rows) == 0
