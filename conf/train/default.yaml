@@ -1,0 +1,21 @@
+# Trainer settings shared by every model (train@baseline and train@improved).
+#
+# Budget, for `dvc repro` of both models in well under 45 min on 2 CPU cores: every run sees
+# at most max_samples training patches, i.e. epochs = min(max_epochs, ceil(max_samples /
+# training patches)). 1.75M is 5 epochs of train60 (~350k patches) and 25 of train12
+# (~70k), the same number of updates for every dataset, so the architecture x dataset grid
+# compares like with like (IDSIA's model saw ~750k samples). At the measured ~1,200
+# samples/s (improved) and ~5,000 (baseline) on 32 x 32 patches that is ~25 min for
+# improved on train60 and ~6 min for the baseline on train12, plus a validation pass per
+# epoch (~0.5 min per epoch for improved, ~5 s for the baseline).
+seed: 0
+max_samples: 1750000
+max_epochs: 100        # a cap; the sample budget above sets the epochs in practice
+patience: 5            # epochs without a better val accuracy before stopping early
+batch_size: 256
+val_set: val           # other terrains than any training set: no patch-level split
+num_workers: 0         # batches are one indexing call; loader processes would take the cores
+accelerator: auto      # a GPU when there is one, else the CPU
+deterministic: true    # torch.use_deterministic_algorithms: same seed, same weights
+num_threads: 2         # torch CPU threads (0 = torch's default, one per core)
+progress_bar: true

@@ -1,0 +1,1 @@
+"""The ``train`` stage: one configurable CNN, trained per ``models.<name>`` config."""

@@ -1,0 +1,3 @@
+from quadtrav.train.stage import main
+
+main()

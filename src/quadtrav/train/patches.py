@@ -1,0 +1,75 @@
+"""One PatchSet file as training tensors, checked: :func:`load_patches`, :class:`PatchBatches`.
+
+Only torch is needed here (no Lightning), so a bad dataset file fails within a second or
+two of starting the stage. See :mod:`quadtrav.train.data` for how batches are drawn.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from quadtrav.dataset.records import PatchSet
+from quadtrav.errors import QuadtravError
+
+
+@dataclass
+class PatchTensors:
+    """The patches (float16, N x P x P) and labels (int64, N) of one set."""
+
+    patches: torch.Tensor
+    labels: torch.Tensor
+    path: Path
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+    @property
+    def traversable_share(self) -> float:
+        return float(self.labels.float().mean())
+
+
+def load_patches(path: str | Path, patch_size: int | None = None,
+                 size_key: str = "patch_size") -> PatchTensors:
+    """Read one PatchSet file for training; every fault is one :class:`QuadtravError`.
+
+    ``patch_size`` (if given) must match the file's patches; ``size_key`` names the config
+    key it came from, for the error message.
+    """
+    path = Path(path)
+    patch_set = PatchSet.load(path)
+    if len(patch_set) == 0:
+        raise QuadtravError(path, "dataset has no patches")
+    patches = np.ascontiguousarray(patch_set.patches, dtype=np.float16)
+    if patch_size is not None and patches.shape[1] != patch_size:
+        raise QuadtravError(path, f"patches are {patches.shape[1]} x {patches.shape[2]} but "
+                                  f"{size_key} is {patch_size}")
+    chunk = 16_384  # checked in chunks: a whole-set mask would be another N x P x P bytes
+    for start in range(0, len(patches), chunk):
+        if not np.isfinite(patches[start:start + chunk]).all():
+            raise QuadtravError(path, "patches contain NaN or infinite heights")
+    labels = patch_set.label.astype(np.int64)
+    classes = np.unique(labels)
+    if len(classes) < 2:
+        kind = "traversable (1)" if classes[0] == 1 else "non-traversable (0)"
+        raise QuadtravError(path, f"all {len(labels)} labels are {kind}: a classifier needs "
+                                  "both classes")
+    return PatchTensors(torch.from_numpy(patches), torch.from_numpy(labels), path)
+
+
+class PatchBatches(torch.utils.data.Dataset):
+    """Indexed by a list of sample indices (from a BatchSampler): one float32 batch."""
+
+    def __init__(self, data: PatchTensors):
+        self.data = data
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def __getitem__(self, indices: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
+        index = torch.as_tensor(indices)
+        patches = self.data.patches[index].to(torch.float32).unsqueeze(1)
+        return patches, self.data.labels[index]

@@ -1,0 +1,220 @@
+"""The ``train`` stage: train one configured CNN on its training set.
+
+    python -m quadtrav.train --model baseline [--params params.yaml] [key=value ...]
+    python -m quadtrav.train --model improved optimizer@models.improved.optimizer=sgd
+
+Reads ``models.<model>`` and ``train`` from params.yaml (with ``key=value`` overrides).
+Given a Hydra group override (a key with ``@`` or ``/``, e.g. the optimizer switch above),
+it composes ``conf/`` with all the overrides instead, as ``quadtrav params`` would, and
+leaves params.yaml alone: that is the way to try a variant standalone.
+
+Trains on ``data/datasets/<train_set>.npz``, validates each epoch on
+``data/datasets/<val_set>.npz`` (other terrains), seeded and deterministic, with early
+stopping on validation accuracy, for at most ``min(max_epochs, ceil(max_samples / training
+patches))`` epochs. Writes, once training is over (an interrupted run leaves the previous
+outputs as they were):
+
+- ``data/models/<model>/best.ckpt``: the epoch with the best validation accuracy (see
+  :mod:`quadtrav.train.checkpoint`);
+- ``reports/train/<model>.json``: DVC metrics (best validation accuracy and loss, its
+  epoch, epochs run, wall seconds to the best epoch and in all, training samples/s,
+  samples, parameters);
+- ``reports/train/<model>_curves.csv``: per epoch, train and validation loss and accuracy
+  (a DVC plot).
+
+One MLflow run, ``train-<model>-<optimizer>-s<seed>``: the whole resolved config as params
+(and the trained model's own section again as ``model.*``, so runs of different models line
+up), tags (git commit, model, optimizer, seed, sets, sha256 of the dataset files), the
+per-epoch metrics (step = epoch), the summary metrics and, as artifacts, the checkpoint,
+the curves and the metrics file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import io
+import warnings
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from quadtrav import tracking
+from quadtrav.atomic import write_json, write_text
+from quadtrav.config import as_dict, compose, flatten, load_params
+from quadtrav.errors import QuadtravError, run_main
+from quadtrav.train.config import ModelConfig, TrainConfig, model_config, train_config
+
+DATA_DIR = Path("data/datasets")
+MODELS_DIR = Path("data/models")
+REPORTS_DIR = Path("reports/train")
+CURVE_COLUMNS = ("epoch", "train_loss", "train_acc", "val_loss", "val_acc")
+
+
+def load_config(params: Path, overrides: list[str]) -> tuple[DictConfig, str]:
+    """The config to train with, and where it came from (for messages)."""
+    if any(_is_group_override(o) for o in overrides):
+        return compose(overrides), "conf/ (composed with the overrides)"
+    return load_params(params, overrides), str(params)
+
+
+def _is_group_override(override: str) -> bool:
+    key = override.partition("=")[0]
+    return "@" in key or "/" in key or key.startswith(("+", "~"))
+
+
+def file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def run_name(model: str, cfg: ModelConfig, train: TrainConfig) -> str:
+    return f"train-{model}-{cfg.optimizer.name}-s{train.seed}"
+
+
+def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | None = None,
+        data_dir: Path = DATA_DIR, models_dir: Path = MODELS_DIR,
+        reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
+    """Train ``models.<model>``; write checkpoint, metrics and curves; return the metrics."""
+    loaded, source = load_config(params, list(overrides or []))
+    where = params if source == str(params) else "conf"
+    cfg = model_config(loaded, model, where)
+    train = train_config(loaded, where)
+    if train.val_set == cfg.train_set:
+        raise QuadtravError(f"{where}: train.val_set", f"'{train.val_set}' is also the training "
+                            f"set of models.{model}; validate on other terrains")
+
+    import torch
+
+    if train.num_threads:
+        torch.set_num_threads(train.num_threads)
+    from quadtrav.train.patches import load_patches
+
+    size_key = f"models.{model}.patch_size"
+    train_file = data_dir / f"{cfg.train_set}.npz"
+    val_file = data_dir / f"{train.val_set}.npz"
+    # every data fault fails here, before Lightning is imported or a run is opened
+    train_data = load_patches(train_file, cfg.patch_size, size_key)
+    val_data = load_patches(val_file, cfg.patch_size, size_key)
+    n_train, n_val = len(train_data), len(val_data)
+    epochs = train.epochs_for(n_train)
+    hashes = {"train": file_sha256(train_file), "val": file_sha256(val_file)}
+    print(f"train {model}: config from {source}; {n_train} training patches "
+          f"({cfg.train_set}, {train_data.traversable_share:.0%} traversable), "
+          f"{n_val} validation ({train.val_set}); up to {epochs} epochs, "
+          f"optimizer {cfg.optimizer.name}, seed {train.seed}", flush=True)
+
+    import lightning as L
+    from lightning.pytorch.callbacks import EarlyStopping
+    from lightning.pytorch.loggers import MLFlowLogger
+
+    from quadtrav.train.callbacks import EpochRecorder
+    from quadtrav.train.checkpoint import save_checkpoint
+    from quadtrav.train.data import PatchDataModule
+    from quadtrav.train.model import build_cnn, parameter_count
+    from quadtrav.train.module import TraversabilityModule
+
+    use_cuda = torch.cuda.is_available() and train.accelerator in ("auto", "gpu", "cuda")
+    datamodule = PatchDataModule(train_data, val_data, train.batch_size, train.seed,
+                                 num_workers=train.num_workers, pin_memory=use_cuda)
+    L.seed_everything(train.seed, workers=True, verbose=False)
+    net = build_cnn(cfg.architecture())
+    module = TraversabilityModule(net, cfg.optimizer)
+    recorder = EpochRecorder(epochs)
+
+    resolved = OmegaConf.to_container(loaded, resolve=True)
+    assert isinstance(resolved, dict)
+    mlflow_params = {**flatten(resolved), **flatten({"model": as_dict(cfg)})}
+    tags = {
+        "model": model, "optimizer": cfg.optimizer.name, "seed": str(train.seed),
+        "train_set": cfg.train_set, "val_set": train.val_set,
+        "train_sha256": hashes["train"], "val_sha256": hashes["val"],
+        "dataset_hash": hashlib.sha256(f"{hashes['train']}:{hashes['val']}".encode())
+        .hexdigest(),
+    }
+    with tracking.start_run("train", run_name=run_name(model, cfg, train),
+                            params=mlflow_params, tags=tags) as mlflow_run:
+        logger = MLFlowLogger(experiment_name=tracking.DEFAULT_EXPERIMENT,
+                              tracking_uri=tracking.tracking_uri(),
+                              run_id=mlflow_run.info.run_id, log_model=False)
+        trainer = L.Trainer(
+            max_epochs=epochs, accelerator=train.accelerator, devices=1,
+            deterministic=train.deterministic, logger=logger,
+            callbacks=[EarlyStopping("val_acc", mode="max", patience=train.patience), recorder],
+            enable_checkpointing=False, num_sanity_val_steps=0,
+            enable_progress_bar=train.progress_bar, enable_model_summary=train.progress_bar,
+            default_root_dir=str(models_dir / model),
+        )
+        with warnings.catch_warnings():
+            # num_workers=0 is deliberate: on a few cores, loader processes would take cores
+            # from the model; batches are one indexing call (see quadtrav.train.data).
+            warnings.filterwarnings("ignore", ".*does not have many workers.*")
+            # per-epoch metrics go to MLflow from EpochRecorder; nothing is logged per step
+            warnings.filterwarnings("ignore", ".*smaller than the logging interval.*")
+            trainer.fit(module, datamodule=datamodule)
+        if recorder.best is None:
+            raise QuadtravError(f"{where}: models.{model}", "training ran no epoch")
+
+        best = recorder.best
+        checkpoint = save_checkpoint(models_dir / model / "best.ckpt", net, best["state_dict"], {
+            "model": model, "optimizer": cfg.optimizer.name, "seed": train.seed,
+            "train_set": cfg.train_set, "val_set": train.val_set, "epoch": best["epoch"],
+            "val_acc": best["val_acc"],
+        })
+        metrics = {
+            "best_val_acc": round(best["val_acc"], 6),
+            "best_val_loss": round(best["val_loss"], 6),
+            "best_epoch": best["epoch"],
+            "epochs_run": len(recorder.rows),
+            "max_epochs": epochs,
+            "stopped_early": int(len(recorder.rows) < epochs),
+            "wall_s_to_best": round(best["wall_s"], 2),
+            "wall_s": round(recorder.wall_s, 2),
+            "train_samples_per_s": round(recorder.train_samples_per_s, 1),
+            "train_samples": n_train,
+            "val_samples": n_val,
+            "parameters": parameter_count(net),
+        }
+        metrics_file = reports_dir / f"{model}.json"
+        curves_file = reports_dir / f"{model}_curves.csv"
+        write_text(curves_file, curves_csv(recorder.rows))
+        write_json(metrics_file, metrics)
+
+        import mlflow
+
+        mlflow.log_metrics({key: float(value) for key, value in metrics.items()})
+        mlflow.log_metric("epochs_to_best", best["epoch"])
+        mlflow.log_artifact(str(checkpoint), artifact_path="checkpoint")
+        mlflow.log_artifact(str(curves_file))
+        mlflow.log_artifact(str(metrics_file))
+    print(f"train {model}: best val acc {best['val_acc']:.4f} at epoch {best['epoch']} of "
+          f"{len(recorder.rows)} ({best['wall_s']:.0f} s of {recorder.wall_s:.0f} s, "
+          f"{recorder.train_samples_per_s:.0f} samples/s) -> {checkpoint}, {metrics_file}")
+    return metrics
+
+
+def curves_csv(rows: list[dict[str, float]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(CURVE_COLUMNS)
+    for row in rows:
+        writer.writerow([row["epoch"]] + [f"{row[key]:.6f}" for key in CURVE_COLUMNS[1:]])
+    return buffer.getvalue()
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m quadtrav.train", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--model", required=True, help="a key of models: in params.yaml")
+    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
+                        help="composed config to read (default: params.yaml)")
+    parser.add_argument("overrides", nargs="*",
+                        help="key=value (e.g. train.seed=1), or Hydra group overrides "
+                             "(e.g. optimizer@models.improved.optimizer=sgd)")
+    args = parser.parse_args(argv)
+    run_main(lambda: run(args.model, args.params, args.overrides))

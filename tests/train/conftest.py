@@ -1,0 +1,71 @@
+"""Tiny synthetic patch sets and a project folder to train on, for the train tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from quadtrav.config import compose, params_text
+from quadtrav.dataset.records import PatchSet
+
+PATCH = 16
+
+
+def synthetic_set(n: int, seed: int, patch: int = PATCH, traversable_share: float = 0.5,
+                  name: str = "synthetic") -> PatchSet:
+    """Flat, slightly rough patches (traversable) against patches with a 0.2-0.4 m step
+    somewhere ahead of the robot (not traversable): separable by any CNN."""
+    rng = np.random.default_rng(seed)
+    label = (rng.random(n) < traversable_share).astype(np.int8)
+    patches = rng.normal(0.0, 0.01, size=(n, patch, patch))
+    for i in np.flatnonzero(label == 0):
+        column = rng.integers(patch // 2, patch - 1)
+        patches[i, :, column:] += rng.uniform(0.2, 0.4) * rng.choice([-1.0, 1.0])
+    return PatchSet(
+        patches=patches.astype(np.float16), label=label,
+        advancement=np.where(label == 1, 0.6, 0.0).astype(np.float32),
+        terrain=np.zeros(n, np.int16), family=np.zeros(n, np.int16),
+        pose=np.zeros((n, 3), np.float32),
+        meta={"set": name, "terrains": ["synthetic"], "families": ["synthetic"]},
+    )
+
+
+def tiny_params(**train) -> str:
+    """The project's config with small patches and a few short epochs."""
+    cfg = compose()
+    for name in cfg.models:
+        cfg.models[name].patch_size = PATCH if name == "baseline" else 24
+    cfg.train = OmegaConf.merge(cfg.train, {
+        "max_samples": 2400, "max_epochs": 3, "batch_size": 64, "progress_bar": False,
+        "num_threads": 1,  # tiny batches; and the machine's cores may be busy elsewhere
+        **train,
+    })
+    return params_text(cfg)
+
+
+@pytest.fixture(scope="session")
+def train_mlflow_store(tmp_path_factory: pytest.TempPathFactory) -> str:
+    return f"sqlite:///{tmp_path_factory.mktemp('mlflow-train') / 'mlflow.db'}"
+
+
+@pytest.fixture(autouse=True)
+def isolated_mlflow(train_mlflow_store: str, monkeypatch: pytest.MonkeyPatch) -> str:
+    """One private MLflow store for all train tests (never the user's): creating a SQLite
+    store takes seconds, so it is made once; tests find their own run by its name."""
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", train_mlflow_store)
+    return train_mlflow_store
+
+
+@pytest.fixture
+def project(tmp_path: Path) -> Path:
+    """params.yaml plus separable train12/train60/val sets (train12 and val at 16 x 16)."""
+    root = tmp_path / "project"
+    data = root / "data" / "datasets"
+    data.mkdir(parents=True)
+    (root / "params.yaml").write_text(tiny_params())
+    synthetic_set(800, seed=1, name="train12").save(data / "train12.npz")
+    synthetic_set(300, seed=2, name="val").save(data / "val.npz")
+    return root

@@ -1,0 +1,139 @@
+"""Both model configs compose, validate and build the networks the paper describes."""
+
+import pytest
+import torch
+
+from quadtrav.config import compose
+from quadtrav.errors import QuadtravError
+from quadtrav.train.config import (
+    AdadeltaConfig,
+    AdamConfig,
+    SGDConfig,
+    model_config,
+    train_config,
+)
+from quadtrav.train.model import build_cnn, parameter_count, traversable_probability
+
+
+def conv(c_in: int, c_out: int, k: int = 3, bias: bool = True) -> int:
+    return c_in * c_out * k * k + (c_out if bias else 0)
+
+
+def dense(n_in: int, n_out: int) -> int:
+    return n_in * n_out + n_out
+
+
+# By hand, for 32 x 32 patches, 3x3 'valid' convolutions and 2x2 pooling:
+# baseline: 32 -> 30 -> 28 -> 26 -> pool 13; 13 * 13 * 5 features.
+BASELINE_PARAMS = conv(1, 5) + conv(5, 5) + conv(5, 5) + dense(13 * 13 * 5, 128) + dense(128, 2)
+# improved: 32 -> 30 -> pool 15 -> 13 -> pool 6 -> 4 -> pool 2; 2 * 2 * 128 features; convs
+# without bias (batchnorm follows), batchnorm has a weight and a bias per channel.
+IMPROVED_PARAMS = (conv(1, 32, bias=False) + 2 * 32 + conv(32, 64, bias=False) + 2 * 64
+                   + conv(64, 128, bias=False) + 2 * 128 + dense(2 * 2 * 128, 128)
+                   + dense(128, 2))
+
+
+def test_parameter_counts_by_hand():
+    assert BASELINE_PARAMS == 109_056
+    assert IMPROVED_PARAMS == 158_818
+
+
+def test_both_models_compose_with_their_paper_settings():
+    cfg = compose()
+    baseline, improved = model_config(cfg, "baseline"), model_config(cfg, "improved")
+    assert (baseline.train_set, improved.train_set) == ("train12", "train60")
+    assert baseline.filters == [5, 5, 5] and improved.filters == [32, 64, 128]
+    assert not baseline.batchnorm and improved.batchnorm
+    assert (baseline.dropout, improved.dropout) == (0.0, 0.5)
+    assert baseline.dense == improved.dense == 128
+    assert isinstance(baseline.optimizer, AdadeltaConfig)
+    assert isinstance(improved.optimizer, AdamConfig)
+    assert cfg.models.improved.optimizer.name == "adam"
+    assert baseline.patch_size == improved.patch_size == cfg.dataset.patch.size
+
+
+def test_train_config_validates_and_budgets_epochs():
+    train = train_config(compose())
+    assert train.val_set == "val" and train.deterministic
+    assert train.epochs_for(350_000) == 5  # the improved model on train60
+    assert train.epochs_for(70_000) == 25  # the baseline on train12
+    assert train.epochs_for(10) == train.max_epochs
+
+
+@pytest.mark.parametrize(("name", "expected_params", "block_shapes"), [
+    ("baseline", BASELINE_PARAMS, [(5, 30, 30), (5, 28, 28), (5, 13, 13)]),
+    ("improved", IMPROVED_PARAMS, [(32, 15, 15), (64, 6, 6), (128, 2, 2)]),
+])
+def test_networks_have_the_expected_layers_at_32(name, expected_params, block_shapes):
+    cfg = model_config(compose(["dataset.patch.size=32"]), name)
+    net = build_cnn(cfg.architecture()).eval()
+    assert parameter_count(net) == expected_params
+    x = torch.zeros(4, 1, 32, 32)
+    shapes = []
+    for block in net.features:
+        x = block(x)
+        shapes.append(tuple(x.shape[1:]))
+    assert shapes == block_shapes
+    assert any(isinstance(m, torch.nn.BatchNorm2d) for m in net.modules()) == cfg.batchnorm
+    assert any(isinstance(m, torch.nn.Dropout) for m in net.modules()) == (cfg.dropout > 0)
+    logits = net(torch.randn(4, 32, 32))
+    assert logits.shape == (4, 2)
+    probability = traversable_probability(logits)
+    assert torch.allclose(probability, torch.softmax(logits, 1)[:, 1])
+
+
+def test_optimizer_group_override_switches_one_model():
+    cfg = compose(["optimizer@models.improved.optimizer=sgd"])
+    assert isinstance(model_config(cfg, "improved").optimizer, SGDConfig)
+    assert isinstance(model_config(cfg, "baseline").optimizer, AdadeltaConfig)
+
+
+def test_dvc_set_param_syntax_switches_the_optimizer(tmp_path):
+    """`dvc exp run -S 'optimizer@models.improved.optimizer=sgd'`, as DVC composes it."""
+    from dvc.utils.cli_parse import to_path_overrides
+    from dvc.utils.hydra import compose_and_dump, get_hydra_sweeps
+    from omegaconf import OmegaConf
+
+    from ..conftest import ROOT
+
+    overrides = to_path_overrides(["optimizer@models.improved.optimizer=sgd"])
+    assert list(overrides) == ["params.yaml"]
+    out = tmp_path / "params.yaml"
+    compose_and_dump(out, str(ROOT / "conf"), None, "config", str(ROOT), overrides["params.yaml"])
+    cfg = OmegaConf.load(out)
+    assert isinstance(model_config(cfg, "improved").optimizer, SGDConfig)
+    assert cfg.models.improved.patch_size == cfg.dataset.patch.size  # resolved, as DVC dumps
+    sweep = get_hydra_sweeps(to_path_overrides(["optimizer@models.improved.optimizer=sgd,adam"]))
+    assert [s["params.yaml"] for s in sweep] == [["optimizer@models.improved.optimizer=sgd"],
+                                                 ["optimizer@models.improved.optimizer=adam"]]
+
+
+def test_value_override_of_the_optimizer_points_to_the_group_syntax():
+    cfg = compose(["models.improved.optimizer=sgd"])  # Hydra makes the mapping a string
+    with pytest.raises(QuadtravError, match=r"optimizer@models\.improved\.optimizer=<name>"):
+        model_config(cfg, "improved")
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("+models.improved.filtres=[1]", r"models\.improved\.filtres: unknown key"),
+    ("+models.improved.optimizer.momentum=0.9", r"models\.improved\.optimizer\.momentum: unknown"),
+    ("models.improved.optimizer.name=rmsprop", r"models\.improved\.optimizer\.name: unknown opt"),
+    ("models.improved.dropout=1.5", r"models\.improved\.dropout: must be in"),
+    ("models.improved.pool=avg", r"models\.improved\.pool: must be one of"),
+    ("models.improved.filters=[a]", r"models\.improved\.filters\[0\]"),
+    ("models.improved.patch_size=16", r"models\.improved\.patch_size: 16 is too small"),
+    ("~models.improved.dense", r"models\.improved\.dense: .*missing"),
+])
+def test_bad_model_config_is_one_clear_error(override, message):
+    with pytest.raises(QuadtravError, match=message):
+        model_config(compose([override]), "improved")
+
+
+def test_unknown_model_and_bad_train_values_are_named():
+    cfg = compose()
+    with pytest.raises(QuadtravError, match=r"models\.tiny: no such model .*baseline, improved"):
+        model_config(cfg, "tiny")
+    with pytest.raises(QuadtravError, match=r"train\.batch_size: must be at least 1"):
+        train_config(compose(["train.batch_size=0"]))
+    with pytest.raises(QuadtravError, match=r"train\.accelerator"):
+        train_config(compose(["train.accelerator=tpu"]))
