@@ -8,18 +8,23 @@ import sys
 from pathlib import Path
 
 import pytest
+from omegaconf import OmegaConf
+
+from quadtrav.config import compose, params_text
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(autouse=True)
-def isolated_mlflow(tmp_path_factory: pytest.TempPathFactory,
-                    monkeypatch: pytest.MonkeyPatch) -> str:
-    """Point every test's MLflow runs at a private SQLite store, never the user's."""
-    store = tmp_path_factory.mktemp("mlflow") / "mlflow.db"
-    uri = f"sqlite:///{store}"
-    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
-    return uri
+@pytest.fixture(autouse=True, scope="session")
+def isolated_mlflow(tmp_path_factory: pytest.TempPathFactory):
+    """Every run of the test session, in-process or in a child process, logs to one private
+    SQLite store, never the user's. (One store: creating one takes seconds.) Tests find
+    their own runs by name, tag or run id."""
+    with pytest.MonkeyPatch.context() as patch:
+        store = tmp_path_factory.mktemp("mlflow") / "mlflow.db"
+        uri = f"sqlite:///{store}"
+        patch.setenv("MLFLOW_TRACKING_URI", uri)
+        yield uri
 
 
 @pytest.fixture
@@ -49,10 +54,64 @@ def run_module(module: str, *args: str, cwd: Path | None = None) -> subprocess.C
 
 
 def assert_one_line_error(result: subprocess.CompletedProcess, *fragments: str) -> None:
-    """A clean failure: non-zero exit, one ``error:`` line naming every fragment."""
+    """A clean failure: non-zero exit, no traceback, one ``error:`` line naming every
+    fragment (progress bars may share stderr)."""
     assert result.returncode != 0, result.stdout
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert "Traceback" not in result.stderr, result.stderr
+    lines = [line for line in result.stderr.splitlines() if "error: " in line]
     assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("error: "), lines[0]
+    message = lines[0][lines[0].index("error: "):]
     for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
+        assert fragment in message, (fragment, message)
+
+
+# --- a tiny project on disk: small terrain sets and short rollouts, for stage tests -------
+
+TINY_SETS = {
+    "train60": {"maps": 4, "seed": 60},
+    "train12": {"maps": 2, "subset_of": "train60"},
+    "val": {"maps": 2, "seed": 16},
+    "test": {"maps": 2, "seed": 24},
+}
+
+
+def tiny_params(**rollouts) -> str:
+    cfg = compose(["terrain=small"])
+    cfg.terrain.sets = OmegaConf.create(TINY_SETS)
+    cfg.rollouts.trials_per_map = 3
+    cfg.rollouts.max_trials_per_map = 6
+    cfg.rollouts.simulated_s_per_map = 9.0
+    cfg.rollouts.duration_s = 3.0
+    cfg.rollouts.batch_size = 3
+    cfg.rollouts.workers = 1
+    for key, value in rollouts.items():
+        cfg.rollouts[key] = value
+    return params_text(cfg)
+
+
+@pytest.fixture(scope="session")
+def tiny_terrains(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A project folder holding params.yaml and the terrain stage's output for it."""
+    root = tmp_path_factory.mktemp("tiny")
+    (root / "params.yaml").write_text(tiny_params())
+    result = run_module("quadtrav.terrain", cwd=root)
+    assert result.returncode == 0, result.stderr
+    return root
+
+
+@pytest.fixture
+def tiny_project(tiny_terrains: Path, tmp_path: Path) -> Path:
+    """A fresh copy of the tiny project (params and terrains), without rollouts."""
+    root = tmp_path / "project"
+    shutil.copytree(tiny_terrains, root, ignore=shutil.ignore_patterns("rollouts"))
+    return root
+
+
+@pytest.fixture(scope="session")
+def tiny_rollouts(tiny_terrains: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny project with its rollouts done (shared: copy before changing it)."""
+    root = tmp_path_factory.mktemp("tiny-rollouts") / "project"
+    shutil.copytree(tiny_terrains, root)
+    result = run_module("quadtrav.rollouts", cwd=root)
+    assert result.returncode == 0, result.stderr
+    return root

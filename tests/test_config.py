@@ -13,7 +13,7 @@ from .conftest import ROOT, assert_one_line_error, run_module
 def test_committed_params_match_conf():
     """params.yaml is conf/ composed; regenerate it with `quadtrav params` after edits."""
     committed = OmegaConf.to_container(OmegaConf.load(ROOT / "params.yaml"))
-    assert committed == OmegaConf.to_container(compose())
+    assert committed == OmegaConf.to_container(compose(), resolve=True)
 
 
 @pytest.mark.parametrize("option", sorted(p.stem for p in (ROOT / "conf/terrain").glob("*.yaml")))

@@ -32,7 +32,8 @@ def test_walks_every_unique_terrain_once_and_summarises(tiny_project: Path):
     summary = json.loads((tiny_project / "reports/rollouts.json").read_text())
     assert set(summary["sets"]) == {"train60", "train12", "val", "test"}
     for set_name, stats in summary["sets"].items():
-        assert stats["trials"] == 3 * len(index[set_name])
+        maps = len(index[set_name])  # tiny: 3 to 6 trials a map, until 9 simulated s
+        assert 3 * maps <= stats["trials"] <= 6 * maps
         assert sum(stats["end_reasons"].values()) == stats["trials"]
         assert 0 < stats["simulated_s"] <= stats["trials"] * 3.0
         assert stats["samples"] >= stats["simulated_s"] * 20 * 0.9

@@ -46,12 +46,14 @@ def test_every_family_in_every_set(sets, name):
     assert {m.family for m in sets[name]} == set(FAMILIES)
 
 
-def test_difficulties_cover_the_range_per_family(sets):
+def test_difficulties_cover_the_range_per_family(default, sets):
+    lo, hi = default.difficulty
     for family in FAMILIES:
         levels = sorted(m.difficulty for m in sets["train60"] if m.family == family)
-        assert levels[0] < 0.3 and levels[-1] > 0.7, (family, levels)
+        assert lo <= levels[0] < lo + 0.3 * (hi - lo), (family, levels)
+        assert hi - 0.3 * (hi - lo) < levels[-1] <= hi, (family, levels)
         gaps = [b - a for a, b in zip(levels, levels[1:], strict=False)]
-        assert max(gaps) < 0.35, (family, levels)
+        assert max(gaps) < 0.35 * (hi - lo), (family, levels)
 
 
 def test_van_der_corput():

@@ -41,8 +41,9 @@ def test_writes_sets_index_figures_metrics_and_mlflow_run(tmp_path: Path, small_
         assert (tmp_path / f"reports/terrain/{set_name}.png").stat().st_size > 10_000
     metrics = json.loads((tmp_path / "reports/terrain.json").read_text())
     assert metrics["test"]["maps"] == 8 and set(metrics["test"]["families"]) == set(FAMILIES)
-    runs = mlflow.search_runs(experiment_names=["quadtrav"], output_format="list")
-    assert len(runs) == 1
+    runs = mlflow.search_runs(experiment_names=["quadtrav"], output_format="list",
+                              filter_string="tags.stage = 'terrain'",
+                              order_by=["attributes.start_time DESC"])
     assert runs[0].data.params["terrain.resolution_m"] == "0.1"
     assert {a.path for a in mlflow.MlflowClient().list_artifacts(runs[0].info.run_id,
                                                                   "figures")} == {

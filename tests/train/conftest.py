@@ -46,19 +46,6 @@ def tiny_params(**train) -> str:
     return params_text(cfg)
 
 
-@pytest.fixture(scope="session")
-def train_mlflow_store(tmp_path_factory: pytest.TempPathFactory) -> str:
-    return f"sqlite:///{tmp_path_factory.mktemp('mlflow-train') / 'mlflow.db'}"
-
-
-@pytest.fixture(autouse=True)
-def isolated_mlflow(train_mlflow_store: str, monkeypatch: pytest.MonkeyPatch) -> str:
-    """One private MLflow store for all train tests (never the user's): creating a SQLite
-    store takes seconds, so it is made once; tests find their own run by its name."""
-    monkeypatch.setenv("MLFLOW_TRACKING_URI", train_mlflow_store)
-    return train_mlflow_store
-
-
 @pytest.fixture
 def project(tmp_path: Path) -> Path:
     """params.yaml plus separable train12/train60/val sets (train12 and val at 16 x 16)."""
