@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed-from-lock
 PIP_VERSION := 25.3
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup repro test test-fast lint bench params lock ui clean-venv
+.PHONY: setup repro test test-fast lint bench params lock ui render-deps envelope clean-venv
 
 setup: $(STAMP)
 
@@ -16,6 +16,8 @@ $(STAMP): requirements.lock pyproject.toml
 	$(PYTHON) -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	$(PYTHON) -m pip install --quiet --disable-pip-version-check --no-deps -e .
 	$(PYTHON) -m pip check
+	@ldconfig -p | grep -q 'libEGL.so.1' || $(MAKE) render-deps || \
+		echo "note: no EGL libraries and could not install them; render-trial will say so"
 	@touch $@
 
 repro: $(STAMP)  ## run the pipeline (dvc repro) from the committed params.yaml
@@ -32,6 +34,14 @@ lint: $(STAMP)
 
 bench: $(STAMP)  ## speed benchmarks, printed as ratios against in-run references
 	$(PYTHON) benchmarks/bench_terrain.py
+	$(PYTHON) benchmarks/bench_rollouts.py
+	$(PYTHON) benchmarks/bench_train.py
+
+envelope: $(STAMP)  ## the robot's capability envelope -> reports/robot/envelope.{json,png}
+	$(PYTHON) benchmarks/robot_envelope.py
+
+render-deps:  ## Debian packages for offscreen rendering (quadtrav render-trial): EGL and OSMesa
+	apt-get update -qq && apt-get install -y -qq libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6
 
 params: $(STAMP)  ## recompose params.yaml from conf/ after editing conf/
 	$(VENV)/bin/quadtrav params

@@ -3,7 +3,7 @@
 terrain:
   size_m: 10.0
   resolution_m: 0.05
-  difficulty: [0.0, 1.0]
+  difficulty: [0.3, 1.0]
   sets:
     train60: {maps: 60, seed: 60}
     train12: {maps: 12, subset_of: train60}
@@ -15,33 +15,150 @@ terrain:
       feature_m: 1.5
     slopes:
       slope_deg: [0.0, 40.0]
-      run_m: [1.5, 3.0]
+      run_m: [2.5, 4.0]
       plateau_m: [1.0, 3.0]
     stairs:
       step_m: [0.0, 0.3]
       tread_m: [0.25, 0.4]
-      steps: [3, 6]
+      steps: [4, 8]
       landing_m: [1.0, 2.0]
     rough:
       amplitude_m: [0.0, 0.25]
       cell_m: 0.15
     rocks:
       height_m: [0.0, 0.5]
-      count: 24
+      count: 60
       size_m: [0.2, 1.0]
       box_share: 0.5
     holes:
       depth_m: [0.0, 0.5]
-      count: 12
+      count: 30
       size_m: [0.4, 1.5]
       crater_share: 0.5
       rim_ratio: 0.25
     rails:
       height_m: [0.0, 0.3]
       width_m: [0.05, 0.2]
-      spacing_m: [1.0, 2.0]
+      spacing_m: [0.6, 1.5]
       crossed_share: 0.3
     mixed:
       base: {hills: 0.5, rough: 0.3}
       features: {rocks: 1.0, holes: 1.0, rails: 1.0, stairs: 1.0}
       features_per_map: 2
+robot:
+  name: anymal_like
+  body:
+    mass: 19.2
+    inertia_size: [1.05, 0.32, 0.18]
+    collision_size: [0.78, 0.3, 0.18]
+    haa_pos: [0.3, 0.104, 0.0]
+    hfe_offset: [0.06, 0.086, 0.0]
+  leg:
+    hip_mass: 2.8
+    thigh_mass: 3.1
+    shank_mass: 0.6
+    thigh_length: 0.285
+    shank_length: 0.3275
+    thigh_radius: 0.04
+    shank_radius: 0.025
+    foot_radius: 0.03
+    touch_site_scale: 1.3
+    haa_range: [-0.72, 0.49]
+    hfe_range: [-1.6, 1.6]
+    kfe_range: [0.15, 2.8]
+    armature: 0.03
+    damping: 0.3
+    frictionloss: 0.1
+  actuator: {torque_limit: 80.0, kp: 120.0, kv: 3.0}
+  sim: {timestep: 0.002, control_decimation: 5, integrator: implicitfast, solver_iterations: 30,
+    ls_iterations: 10, foot_friction: 0.9, terrain_friction: 1.0, contact_timeconst: 0.015,
+    hfield_base: 0.5}
+  gait:
+    height: 0.48
+    stance_width: 0.2
+    stance_x_offset: 0.0
+    period: 0.8
+    duty: 0.6
+    swing_height: 0.18
+    stumble_height: 0.1
+    lift_fraction: 0.25
+    touchdown_min_phase: 0.6
+    stumble_window: [0.05, 0.5]
+    raibert_gain: 0.12
+    max_step: 0.25
+    search_speed: 0.6
+    search_depth: 0.15
+    contact_threshold: 15.0
+    stop_threshold: 0.02
+    kp_height: 60.0
+    kd_height: 12.0
+    kv_xy: 3.0
+    ki_xy: 4.0
+    vel_integral_max: 0.5
+    stance_feedforward: 3.0
+    kp_attitude: 80.0
+    kd_attitude: 10.0
+    kp_yaw: 16.0
+    kd_yaw: 8.0
+    heading_error_max: 0.3
+    body_inertia: [0.9, 2.5, 2.8]
+    friction_coef: 0.6
+    slope_follow: 0.6
+    ground_filter: 5.0
+    height_filter: 6.0
+rollouts:
+  seed: 0
+  sets: [train60, train12, val, test]
+  trials_per_map: 24
+  simulated_s_per_map: 320.0
+  max_trials_per_map: 400
+  duration_s: 20.0
+  speed_mps: 0.45
+  yaw_rate: 0.0
+  record_hz: 20.0
+  start_margin_m: 1.0
+  batch_size: 48
+  workers: 0
+  end: {edge_margin_m: 0.6, min_height_m: 0.22, max_tilt_deg: 50.0, max_speed_mps: 5.0}
+dataset:
+  sets: [train60, train12, val, test]
+  label: {window_s: 1.5, threshold_share: 0.5, warmup_s: 1.0}
+  patch: {size: 32, side_m: 1.6, ahead_m: 0.3}
+  calibration: {robots: 8, duration_s: 10.0}
+  balance: none
+  seed: 0
+models:
+  baseline:
+    optimizer: {name: adadelta, lr: 1.0, rho: 0.95, eps: 1.0e-06, weight_decay: 0.0}
+    train_set: train12
+    patch_size: 32
+    input_scale: 10.0
+    filters: [5, 5, 5]
+    kernel_size: 3
+    padding: valid
+    batchnorm: false
+    pool: last
+    pool_size: 2
+    dense: 128
+    dropout: 0.0
+  improved:
+    optimizer:
+      name: adam
+      lr: 0.001
+      betas: [0.9, 0.999]
+      eps: 1.0e-08
+      weight_decay: 0.0
+    train_set: train60
+    patch_size: 32
+    input_scale: 10.0
+    filters: [32, 64, 128]
+    kernel_size: 3
+    padding: valid
+    batchnorm: true
+    pool: each
+    pool_size: 2
+    dense: 128
+    dropout: 0.5
+train: {seed: 0, max_samples: 1750000, max_epochs: 100, patience: 5, batch_size: 256,
+  val_set: val, num_workers: 0, accelerator: auto, deterministic: true, num_threads: 2,
+  progress_bar: true}

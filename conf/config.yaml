@@ -4,4 +4,10 @@
 # Every stage reads its own section of params.yaml.
 defaults:
   - terrain: default
+  - robot: anymal_like
+  - rollouts: default
+  - dataset: default
+  - model@models.baseline: baseline
+  - model@models.improved: improved
+  - train: default
   - _self_

@@ -5,8 +5,11 @@
 # at 0.05 m a 0.3 m stair tread still spans 6 samples and a 0.1 m bar 2.
 size_m: 10.0
 resolution_m: 0.05
-# Maps of a set span this range of difficulty (0 = easy, 1 = impossible).
-difficulty: [0.0, 1.0]
+# Maps of a set span this range of difficulty (0 = flat, 1 = impossible). Below 0.3 every
+# family is nearly flat for the robot (steps < 9 cm, ramps < 12 deg, noise < 7.5 cm,
+# obstacles < 15 cm) and adds only traversable samples: with [0, 1] the dataset was 83%
+# traversable, with [0.3, 1] (and the obstacle densities below) it is about two thirds.
+difficulty: [0.3, 1.0]
 
 sets:
   train60: {maps: 60, seed: 60}          # the improved model's 60 maps
@@ -22,31 +25,31 @@ families:
     feature_m: 1.5
   slopes:
     slope_deg: [0.0, 40.0]
-    run_m: [1.5, 3.0]
+    run_m: [2.5, 4.0]
     plateau_m: [1.0, 3.0]
   stairs:
     step_m: [0.0, 0.30]
     tread_m: [0.25, 0.40]
-    steps: [3, 6]
+    steps: [4, 8]
     landing_m: [1.0, 2.0]
   rough:
     amplitude_m: [0.0, 0.25]
     cell_m: 0.15
   rocks:
     height_m: [0.0, 0.5]
-    count: 24
+    count: 60
     size_m: [0.2, 1.0]
     box_share: 0.5
   holes:
     depth_m: [0.0, 0.5]
-    count: 12
+    count: 30
     size_m: [0.4, 1.5]
     crater_share: 0.5
     rim_ratio: 0.25
   rails:
     height_m: [0.0, 0.3]
     width_m: [0.05, 0.2]
-    spacing_m: [1.0, 2.0]
+    spacing_m: [0.6, 1.5]
     crossed_share: 0.3
   mixed:
     base: {hills: 0.5, rough: 0.3}
