@@ -165,7 +165,7 @@ def draw_figures(members: dict[str, list[str]], files: dict[str, Path], out_dir:
     maps = [(Heightmap.load(files[n]), TerrainRollouts.load(out_dir / f"{n}{SUFFIX}"))
             for n in shown]
     return [
-        save_png(trajectories_figure(maps), figure_dir / "trajectories.png", dpi=80),
+        save_png(trajectories_figure(maps), figure_dir / "trajectories.png", dpi=60),
         save_png(end_reasons_figure({f: dict(c) for f, c in per_family.items()},
                                     difficulty_falls), figure_dir / "end_reasons.png"),
     ]
