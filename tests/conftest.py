@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -45,6 +46,16 @@ def repo_copy(tmp_path: Path) -> Path:
                      "commit", "-q", "-m", "copy"]):
         subprocess.run(command, cwd=dest, check=True)
     return dest
+
+
+def run_dvc(repo: Path, *args: str) -> str:
+    """Run ``dvc args`` in ``repo`` with this interpreter's environment on PATH (so stage
+    commands find ``python``); fail the test on a non-zero exit; return its stdout."""
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    result = subprocess.run([sys.executable, "-m", "dvc", *args], cwd=repo, env=env,
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    return result.stdout
 
 
 def run_module(module: str, *args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:

@@ -1,9 +1,6 @@
 """The whole DVC pipeline on a tiny config, in a copy of the repository."""
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -11,7 +8,7 @@ from omegaconf import OmegaConf
 
 from quadtrav.config import params_text
 
-from .conftest import TINY_SETS
+from .conftest import TINY_SETS, run_dvc
 
 
 def tiny_pipeline_params(root: Path) -> str:
@@ -30,13 +27,8 @@ def tiny_pipeline_params(root: Path) -> str:
 
 @pytest.mark.slow
 def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path):
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-
     def dvc(*args: str) -> str:
-        result = subprocess.run([sys.executable, "-m", "dvc", *args], cwd=repo_copy, env=env,
-                                capture_output=True, text=True)
-        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-        return result.stdout
+        return run_dvc(repo_copy, *args)
 
     (repo_copy / "params.yaml").write_text(tiny_pipeline_params(repo_copy))
     first = dvc("repro", "train@baseline", "train@improved")

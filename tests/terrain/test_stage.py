@@ -1,9 +1,6 @@
 """The terrain stage as users run it: standalone, and through `dvc repro`."""
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import mlflow
@@ -13,6 +10,8 @@ from quadtrav.config import compose, params_text
 from quadtrav.heightmap import Heightmap
 from quadtrav.terrain.families import FAMILIES
 from quadtrav.terrain.stage import run
+
+from ..conftest import run_dvc
 
 
 @pytest.fixture
@@ -72,13 +71,8 @@ def test_bad_config_keeps_previous_output(tmp_path: Path, small_params: Path):
 
 @pytest.mark.slow
 def test_dvc_repro_terrain_then_nothing_to_rerun(repo_copy: Path):
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-
     def dvc(*args: str) -> str:
-        result = subprocess.run([sys.executable, "-m", "dvc", *args], cwd=repo_copy, env=env,
-                                capture_output=True, text=True)
-        assert result.returncode == 0, result.stdout + result.stderr
-        return result.stdout
+        return run_dvc(repo_copy, *args)
 
     first = dvc("repro", "terrain")
     assert "Running stage 'terrain'" in first
