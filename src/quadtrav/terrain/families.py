@@ -62,6 +62,13 @@ def _grid(shape: Shape, resolution: float) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
+def _local(x: np.ndarray, y: np.ndarray, cx: float, cy: float,
+           yaw: float) -> tuple[np.ndarray, np.ndarray]:
+    """Grid coordinates in the frame of a feature centred at (cx, cy), turned by ``yaw``."""
+    dx, dy = x - cx, y - cy
+    return dx * np.cos(yaw) + dy * np.sin(yaw), -dx * np.sin(yaw) + dy * np.cos(yaw)
+
+
 def _along(shape: Shape, resolution: float, rng: np.random.Generator) -> np.ndarray:
     """Signed distance along a random heading from a random point near the map centre."""
     x, y = _grid(shape, resolution)
@@ -104,7 +111,7 @@ def hills(shape: Shape, resolution: float, difficulty: float,
 class SlopesParams:
     slope_deg: list[float] = field(default_factory=lambda: [0.0, 40.0])
     """Ramp angle, [easy, hard], degrees."""
-    run_m: list[float] = field(default_factory=lambda: [1.5, 3.0])
+    run_m: list[float] = field(default_factory=lambda: [2.5, 4.0])
     """Horizontal length of each ramp, drawn uniformly from this range, metres."""
     plateau_m: list[float] = field(default_factory=lambda: [1.0, 3.0])
     """Width of the flat top (or bottom), drawn uniformly from this range, metres."""
@@ -132,7 +139,7 @@ class StairsParams:
     """Riser height, [easy, hard], metres."""
     tread_m: list[float] = field(default_factory=lambda: [0.25, 0.40])
     """Tread depth, drawn uniformly from this range, metres."""
-    steps: list[int] = field(default_factory=lambda: [3, 6])
+    steps: list[int] = field(default_factory=lambda: [4, 8])
     """Steps per flight, drawn uniformly from this inclusive range."""
     landing_m: list[float] = field(default_factory=lambda: [1.0, 2.0])
     """Width of the landing between the flights up and down, metres."""
@@ -185,7 +192,7 @@ def rough(shape: Shape, resolution: float, difficulty: float,
 class RocksParams:
     height_m: list[float] = field(default_factory=lambda: [0.0, 0.5])
     """Tallest obstacle, [easy, hard], metres; each is 50-100% of it."""
-    count: int = 24
+    count: int = 60
     """Obstacles per 100 m^2."""
     size_m: list[float] = field(default_factory=lambda: [0.2, 1.0])
     """Footprint side (box) or diameter (rock), drawn from this range, metres."""
@@ -207,8 +214,7 @@ def rocks(shape: Shape, resolution: float, difficulty: float,
         yaw = rng.uniform(0, np.pi)
         height = top * rng.uniform(0.5, 1.0)
         is_box = rng.uniform() < p.box_share
-        u = (x - cx) * np.cos(yaw) + (y - cy) * np.sin(yaw)
-        v = -(x - cx) * np.sin(yaw) + (y - cy) * np.cos(yaw)
+        u, v = _local(x, y, cx, cy, yaw)
         if is_box:
             bump = np.where((np.abs(u) <= a) & (np.abs(v) <= b), height, 0.0)
         else:
@@ -225,7 +231,7 @@ def rocks(shape: Shape, resolution: float, difficulty: float,
 class HolesParams:
     depth_m: list[float] = field(default_factory=lambda: [0.0, 0.5])
     """Deepest hole, [easy, hard], metres; each is 50-100% of it."""
-    count: int = 12
+    count: int = 30
     """Holes and craters per 100 m^2."""
     size_m: list[float] = field(default_factory=lambda: [0.4, 1.5])
     """Hole side or crater diameter, drawn from this range, metres."""
@@ -250,8 +256,7 @@ def holes(shape: Shape, resolution: float, difficulty: float,
         yaw = rng.uniform(0, np.pi)
         depth = deepest * rng.uniform(0.5, 1.0)
         is_crater = rng.uniform() < p.crater_share
-        u = (x - cx) * np.cos(yaw) + (y - cy) * np.sin(yaw)
-        v = -(x - cx) * np.sin(yaw) + (y - cy) * np.cos(yaw)
+        u, v = _local(x, y, cx, cy, yaw)
         if is_crater:
             r = np.hypot(u, v) / (size / 2)
             np.minimum(pits, np.where(r < 1.0, -depth * (1.0 - r**2), 0.0), out=pits)
@@ -273,7 +278,7 @@ class RailsParams:
     """Tallest bar, [easy, hard], metres; each is 70-100% of it."""
     width_m: list[float] = field(default_factory=lambda: [0.05, 0.2])
     """Bar width, drawn from this range, metres."""
-    spacing_m: list[float] = field(default_factory=lambda: [1.0, 2.0])
+    spacing_m: list[float] = field(default_factory=lambda: [0.6, 1.5])
     """Distance between parallel bars, drawn from this range, metres."""
     crossed_share: float = 0.3
     """Share of maps that get a second, perpendicular set of bars (a grid)."""

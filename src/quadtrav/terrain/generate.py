@@ -38,7 +38,7 @@ class TerrainConfig:
     """Side of the square map, metres."""
     resolution_m: float = 0.05
     """Sample spacing, metres."""
-    difficulty: list[float] = field(default_factory=lambda: [0.0, 1.0])
+    difficulty: list[float] = field(default_factory=lambda: [0.3, 1.0])
     """Range of difficulties the sets span."""
     sets: dict[str, SetConfig] = field(default_factory=dict)
     families: dict[str, Any] = field(default_factory=dict)
