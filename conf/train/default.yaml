@@ -10,6 +10,7 @@
 # epoch (~0.5 min per epoch for improved, ~5 s for the baseline).
 seed: 0
 max_samples: 1750000
+epoch_samples: 0       # samples per epoch; 0 = one full pass over the training set
 max_epochs: 100        # a cap; the sample budget above sets the epochs in practice
 patience: 5            # epochs without a better val accuracy before stopping early
 batch_size: 256

@@ -49,6 +49,20 @@ def test_each_epoch_is_a_seeded_permutation(files):
     assert not torch.equal(first, two_epochs(1)[0])
 
 
+def test_a_fixed_epoch_size_draws_fresh_samples_each_epoch(files):
+    dm = PatchDataModule(*files, batch_size=64, seed=0, epoch_samples=100)
+    dm.setup()
+    loader = dm.train_dataloader()
+    first, second = ([x.flatten(1)[:, :4] for x, _ in loader] for _ in range(2))
+    first, second = torch.cat(first), torch.cat(second)
+    assert len(first) == len(second) == 100  # of 300
+    assert len(torch.unique(first, dim=0)) == 100  # without replacement within an epoch
+    assert not torch.equal(first, second)
+    bigger = PatchDataModule(*files, batch_size=64, seed=0, epoch_samples=450)
+    bigger.setup()
+    assert sum(len(y) for _, y in bigger.train_dataloader()) == 450  # more than the set
+
+
 def test_validation_batches_keep_file_order(files):
     dm = PatchDataModule(*files, batch_size=64, seed=0)
     dm.setup()

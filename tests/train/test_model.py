@@ -58,6 +58,14 @@ def test_train_config_validates_and_budgets_epochs():
     assert train.epochs_for(350_000) == 5  # the improved model on train60
     assert train.epochs_for(70_000) == 25  # the baseline on train12
     assert train.epochs_for(10) == train.max_epochs
+    assert train.epoch_samples == 0 and train.samples_per_epoch(70_000) == 70_000
+
+
+def test_fixed_epoch_size_budgets_the_same_epochs_for_every_set():
+    train = train_config(compose(["train.epoch_samples=100000", "train.max_samples=200000"]))
+    assert train.epochs_for(350_000) == train.epochs_for(70_000) == 2
+    with pytest.raises(QuadtravError, match=r"train\.epoch_samples: must not be negative"):
+        train_config(compose(["train.epoch_samples=-1"]))
 
 
 @pytest.mark.parametrize(("name", "expected_params", "block_shapes"), [

@@ -56,6 +56,8 @@ def test_writes_checkpoint_metrics_curves_and_one_mlflow_run(project, monkeypatc
     (mlflow_run,) = client.search_runs(
         [experiment.experiment_id], "attributes.run_name = 'train-baseline-adadelta-s11'")
     assert mlflow_run.info.status == "FINISHED"
+    run_file = project / "data/models/baseline/run.json"
+    assert json.loads(run_file.read_text()) == {"run_id": mlflow_run.info.run_id}
     tags = mlflow_run.data.tags
     assert tags["stage"] == "train" and tags["model"] == "baseline"
     assert tags["optimizer"] == "adadelta" and tags["seed"] == "11" and tags["git_commit"]

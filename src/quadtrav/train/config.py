@@ -100,7 +100,11 @@ class TrainConfig:
     seed: int
     max_samples: int
     """Training samples a run sees at most: epochs = min(max_epochs,
-    ceil(max_samples / training patches)), the same budget for every dataset."""
+    ceil(max_samples / samples per epoch)), the same budget for every dataset."""
+    epoch_samples: int
+    """Samples per epoch, drawn afresh (without replacement) from the training set each
+    epoch; 0 = one full pass. A fixed number makes epochs, and so validation and early
+    stopping, equally frequent on a small and a large training set."""
     max_epochs: int
     patience: int
     """Early stopping: epochs without a better validation accuracy before stopping."""
@@ -113,8 +117,12 @@ class TrainConfig:
     """Torch CPU threads (0 = leave torch's default)."""
     progress_bar: bool
 
+    def samples_per_epoch(self, train_samples: int) -> int:
+        return self.epoch_samples or train_samples
+
     def epochs_for(self, train_samples: int) -> int:
-        return max(1, min(self.max_epochs, -(-self.max_samples // max(train_samples, 1))))
+        per_epoch = max(self.samples_per_epoch(train_samples), 1)
+        return max(1, min(self.max_epochs, -(-self.max_samples // per_epoch)))
 
 
 def model_config(cfg: DictConfig, name: str, where: str | Path = "params.yaml") -> ModelConfig:
@@ -157,7 +165,7 @@ def train_config(cfg: DictConfig, where: str | Path = "params.yaml") -> TrainCon
     for field_name in ("max_samples", "max_epochs", "patience", "batch_size"):
         if getattr(train, field_name) < 1:
             raise QuadtravError(f"{where}: train.{field_name}", "must be at least 1")
-    for field_name in ("num_workers", "num_threads"):
+    for field_name in ("epoch_samples", "num_workers", "num_threads"):
         if getattr(train, field_name) < 0:
             raise QuadtravError(f"{where}: train.{field_name}", "must not be negative")
     if train.accelerator not in ACCELERATORS:

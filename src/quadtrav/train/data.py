@@ -29,6 +29,9 @@ __all__ = ["PatchBatches", "PatchDataModule", "PatchTensors", "load_patches"]
 class PatchDataModule(L.LightningDataModule):
     """Shuffled training batches and ordered validation batches over two PatchSet files.
 
+    Each training epoch is a fresh shuffle of the training set, or, with ``epoch_samples``,
+    that many samples of it (a new draw each epoch; more than the set repeats it).
+
     ``train`` and ``val`` are file paths (loaded and checked in :meth:`setup`) or sets
     already loaded with :func:`load_patches`.
     """
@@ -36,8 +39,9 @@ class PatchDataModule(L.LightningDataModule):
     def __init__(self, train: str | Path | PatchTensors, val: str | Path | PatchTensors,
                  batch_size: int, seed: int, patch_size: int | None = None,
                  num_workers: int = 0, pin_memory: bool = False,
-                 size_key: str = "patch_size"):
+                 size_key: str = "patch_size", epoch_samples: int = 0):
         super().__init__()
+        self.epoch_samples = epoch_samples
         self._sources = (train, val)
         self.batch_size, self.seed = batch_size, seed
         self.patch_size, self.size_key = patch_size, size_key
@@ -58,7 +62,8 @@ class PatchDataModule(L.LightningDataModule):
 
     def train_dataloader(self) -> DataLoader:
         assert self.train is not None, "call setup() first"
-        sampler = RandomSampler(range(len(self.train)), generator=self._generator)
+        sampler = RandomSampler(range(len(self.train)), generator=self._generator,
+                                num_samples=self.epoch_samples or None)
         return self._loader(self.train, BatchSampler(sampler, self.batch_size, drop_last=False))
 
     def val_dataloader(self) -> DataLoader:

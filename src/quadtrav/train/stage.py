@@ -11,11 +11,12 @@ leaves params.yaml alone: that is the way to try a variant standalone.
 Trains on ``data/datasets/<train_set>.npz``, validates each epoch on
 ``data/datasets/<val_set>.npz`` (other terrains), seeded and deterministic, with early
 stopping on validation accuracy, for at most ``min(max_epochs, ceil(max_samples / training
-patches))`` epochs. Writes, once training is over (an interrupted run leaves the previous
+patches per epoch))`` epochs. Writes, once training is over (an interrupted run leaves the previous
 outputs as they were):
 
 - ``data/models/<model>/best.ckpt``: the epoch with the best validation accuracy (see
-  :mod:`quadtrav.train.checkpoint`);
+  :mod:`quadtrav.train.checkpoint`), and ``run.json``: the id of its MLflow run (where
+  the evaluate stage logs the test metrics);
 - ``reports/train/<model>.json``: DVC metrics (best validation accuracy and loss, its
   epoch, epochs run, wall seconds to the best epoch and in all, training samples/s,
   samples, parameters);
@@ -83,6 +84,23 @@ def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | N
     """Train ``models.<model>``; write checkpoint, metrics and curves; return the metrics."""
     loaded, source = load_config(params, list(overrides or []))
     where = params if source == str(params) else "conf"
+    return train_model(loaded, model, where, source, data_dir=data_dir,
+                       models_dir=models_dir, reports_dir=reports_dir)
+
+
+def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, *,
+                name: str | None = None, run_label: str | None = None,
+                extra_tags: dict[str, str] | None = None, data_dir: Path = DATA_DIR,
+                models_dir: Path = MODELS_DIR, reports_dir: Path = REPORTS_DIR,
+                ) -> dict[str, Any]:
+    """Train ``models.<model>`` of an already loaded config.
+
+    Outputs are named ``name`` (default: the model): ``<models_dir>/<name>/best.ckpt`` and
+    ``run.json`` (its MLflow run id), ``<reports_dir>/<name>.json`` and ``_curves.csv``;
+    the MLflow run is ``run_label`` (default :func:`run_name`), tagged with ``extra_tags``
+    besides the usual ones. The ablation grid trains its cells through this.
+    """
+    name = name or model
     cfg = model_config(loaded, model, where)
     train = train_config(loaded, where)
     if train.val_set == cfg.train_set:
@@ -103,10 +121,11 @@ def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | N
     val_data = load_patches(val_file, cfg.patch_size, size_key)
     n_train, n_val = len(train_data), len(val_data)
     epochs = train.epochs_for(n_train)
+    per_epoch = train.samples_per_epoch(n_train)
     hashes = {"train": file_sha256(train_file), "val": file_sha256(val_file)}
     print(f"train {model}: config from {source}; {n_train} training patches "
           f"({cfg.train_set}, {train_data.traversable_share:.0%} traversable), "
-          f"{n_val} validation ({train.val_set}); up to {epochs} epochs, "
+          f"{n_val} validation ({train.val_set}); up to {epochs} epochs of {per_epoch}, "
           f"optimizer {cfg.optimizer.name}, seed {train.seed}", flush=True)
 
     import lightning as L
@@ -121,7 +140,8 @@ def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | N
 
     use_cuda = torch.cuda.is_available() and train.accelerator in ("auto", "gpu", "cuda")
     datamodule = PatchDataModule(train_data, val_data, train.batch_size, train.seed,
-                                 num_workers=train.num_workers, pin_memory=use_cuda)
+                                 num_workers=train.num_workers, pin_memory=use_cuda,
+                                 epoch_samples=train.epoch_samples)
     L.seed_everything(train.seed, workers=True, verbose=False)
     net = build_cnn(cfg.architecture())
     module = TraversabilityModule(net, cfg.optimizer)
@@ -136,8 +156,9 @@ def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | N
         "train_sha256": hashes["train"], "val_sha256": hashes["val"],
         "dataset_hash": hashlib.sha256(f"{hashes['train']}:{hashes['val']}".encode())
         .hexdigest(),
+        **(extra_tags or {}),
     }
-    with tracking.start_run("train", run_name=run_name(model, cfg, train),
+    with tracking.start_run("train", run_name=run_label or run_name(model, cfg, train),
                             params=mlflow_params, tags=tags) as mlflow_run:
         logger = MLFlowLogger(experiment_name=tracking.DEFAULT_EXPERIMENT,
                               tracking_uri=tracking.tracking_uri(),
@@ -148,7 +169,7 @@ def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | N
             callbacks=[EarlyStopping("val_acc", mode="max", patience=train.patience), recorder],
             enable_checkpointing=False, num_sanity_val_steps=0,
             enable_progress_bar=train.progress_bar, enable_model_summary=train.progress_bar,
-            default_root_dir=str(models_dir / model),
+            default_root_dir=str(models_dir / name),
         )
         with warnings.catch_warnings():
             # num_workers=0 is deliberate: on a few cores, loader processes would take cores
@@ -161,7 +182,7 @@ def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | N
             raise QuadtravError(f"{where}: models.{model}", "training ran no epoch")
 
         best = recorder.best
-        checkpoint = save_checkpoint(models_dir / model / "best.ckpt", net, best["state_dict"], {
+        checkpoint = save_checkpoint(models_dir / name / "best.ckpt", net, best["state_dict"], {
             "model": model, "optimizer": cfg.optimizer.name, "seed": train.seed,
             "train_set": cfg.train_set, "val_set": train.val_set, "epoch": best["epoch"],
             "val_acc": best["val_acc"],
@@ -180,8 +201,9 @@ def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | N
             "val_samples": n_val,
             "parameters": parameter_count(net),
         }
-        metrics_file = reports_dir / f"{model}.json"
-        curves_file = reports_dir / f"{model}_curves.csv"
+        write_json(models_dir / name / "run.json", {"run_id": mlflow_run.info.run_id})
+        metrics_file = reports_dir / f"{name}.json"
+        curves_file = reports_dir / f"{name}_curves.csv"
         write_text(curves_file, curves_csv(recorder.rows))
         write_json(metrics_file, metrics)
 
@@ -192,7 +214,7 @@ def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | N
         mlflow.log_artifact(str(checkpoint), artifact_path="checkpoint")
         mlflow.log_artifact(str(curves_file))
         mlflow.log_artifact(str(metrics_file))
-    print(f"train {model}: best val acc {best['val_acc']:.4f} at epoch {best['epoch']} of "
+    print(f"train {name}: best val acc {best['val_acc']:.4f} at epoch {best['epoch']} of "
           f"{len(recorder.rows)} ({best['wall_s']:.0f} s of {recorder.wall_s:.0f} s, "
           f"{recorder.train_samples_per_s:.0f} samples/s) -> {checkpoint}, {metrics_file}")
     return metrics
