@@ -1,0 +1,3 @@
+from quadtrav.ablation.stage import main
+
+main()

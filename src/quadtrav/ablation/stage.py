@@ -1,0 +1,137 @@
+"""The ``ablation`` stage: train one cell of the ablation grid, every seed.
+
+    python -m quadtrav.ablation --cell improved-train12-adam [--params params.yaml] [key=value ...]
+
+A cell (``ablation.cells.<cell>``) is a model's architecture trained on a given set with a
+given optimizer (``optimizers.<name>``), under the grid's common budget
+(``ablation.max_samples`` in epochs of ``ablation.epoch_samples``); everything else is
+``train`` as the headline models have it. For each seed in ``ablation.seeds`` it trains
+through :func:`quadtrav.train.stage.train_model` and writes, under
+``data/ablation/<cell>/``:
+
+- ``s<seed>/best.ckpt`` and ``s<seed>/run.json`` (checkpoint, MLflow run id);
+- ``s<seed>.json`` and ``s<seed>_curves.csv`` (training metrics and curves);
+- ``s<seed>.config.json``: the exact config the seed was trained with.
+
+A seed whose ``.config.json`` matches the current config is not trained again, so an
+interrupted stage (its folder persists) resumes with the next seed. The stage then writes
+``reports/ablation/<cell>.json`` (DVC metrics): per seed, and mean and standard deviation,
+the best validation accuracy, the epoch and wall seconds to it. Test-set figures come from
+the ``compare`` stage, which evaluates every checkpoint here.
+
+Each seed is one MLflow run ``ablation-<cell>-s<seed>``, tagged ``cell`` and ``ablation``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from quadtrav.ablation.config import ablation_config
+from quadtrav.atomic import write_json
+from quadtrav.config import load_params
+from quadtrav.errors import QuadtravError, run_main
+
+OUT_DIR = Path("data/ablation")
+REPORTS_DIR = Path("reports/ablation")
+SUMMARY_KEYS = ("best_val_acc", "best_epoch", "wall_s_to_best", "wall_s")
+
+
+def seed_config(params: Path, overrides: list[str], cell_name: str, seed: int
+                ) -> tuple[Any, str]:
+    """The whole config for one seed of a cell, and the cell's model key."""
+    cfg = load_params(params, overrides)
+    ablation = ablation_config(cfg, params)
+    if cell_name not in ablation.cells:
+        raise QuadtravError(f"{params}: ablation.cells", f"no cell {cell_name!r} (configured: "
+                                                         f"{', '.join(ablation.cells)})")
+    cell = ablation.cells[cell_name]
+    model = cfg.models[cell.model]
+    model.train_set = cell.train_set
+    model.optimizer = OmegaConf.to_container(cfg.optimizers[cell.optimizer], resolve=True)
+    cfg.train.merge_with({"seed": seed, "max_samples": ablation.max_samples,
+                          "epoch_samples": ablation.epoch_samples,
+                          "patience": ablation.patience})
+    return cfg, cell.model
+
+
+def fingerprint(cfg: Any, model: str) -> dict[str, Any]:
+    """What a seed's result depends on: its model's section and the trainer settings."""
+    return OmegaConf.to_container(OmegaConf.create({"model": cfg.models[model],
+                                                    "train": cfg.train}), resolve=True)
+
+
+def run(cell: str, params: Path = Path("params.yaml"), overrides: list[str] | None = None,
+        out_dir: Path = OUT_DIR, reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
+    from quadtrav.train.stage import train_model
+
+    overrides = list(overrides or [])
+    seeds = ablation_config(load_params(params, overrides), params).seeds
+    cell_dir = out_dir / cell
+    results: dict[str, dict[str, Any]] = {}
+    for index, seed in enumerate(seeds, 1):
+        cfg, model = seed_config(params, overrides, cell, seed)
+        config_file = cell_dir / f"s{seed}.config.json"
+        metrics_file = cell_dir / f"s{seed}.json"
+        wanted = fingerprint(cfg, model)
+        if _done(config_file, metrics_file, wanted):
+            print(f"ablation {cell}: seed {seed} ({index}/{len(seeds)}) done before, kept",
+                  flush=True)
+        else:
+            print(f"ablation {cell}: seed {seed} ({index}/{len(seeds)})", flush=True)
+            config_file.unlink(missing_ok=True)
+            train_model(cfg, model, params, str(params), name=f"s{seed}",
+                        run_label=f"ablation-{cell}-s{seed}",
+                        extra_tags={"ablation": "1", "cell": cell},
+                        models_dir=cell_dir, reports_dir=cell_dir)
+            write_json(config_file, wanted)  # last: marks the seed complete
+        results[f"s{seed}"] = json.loads(metrics_file.read_text())
+    summary = summarise(cell, results)
+    write_json(reports_dir / f"{cell}.json", summary)
+    mean = summary["mean"]
+    print(f"ablation {cell}: best val acc {mean['best_val_acc']:.4f} "
+          f"± {summary['std']['best_val_acc']:.4f} over {len(seeds)} seeds")
+    return summary
+
+
+def _done(config_file: Path, metrics_file: Path, wanted: dict[str, Any]) -> bool:
+    if not (config_file.is_file() and metrics_file.is_file()):
+        return False
+    try:
+        return json.loads(config_file.read_text()) == wanted
+    except (OSError, ValueError):
+        return False
+
+
+def summarise(cell: str, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Per seed, mean and (sample) standard deviation of the headline training figures."""
+    per_seed = {seed: {key: metrics[key] for key in SUMMARY_KEYS}
+                for seed, metrics in results.items()}
+
+    def spread(values: list[float]) -> float:
+        return statistics.stdev(values) if len(values) > 1 else 0.0
+
+    columns = {key: [float(row[key]) for row in per_seed.values()] for key in SUMMARY_KEYS}
+    return {
+        "cell": cell,
+        "seeds": len(per_seed),
+        "mean": {key: round(statistics.fmean(v), 6) for key, v in columns.items()},
+        "std": {key: round(spread(v), 6) for key, v in columns.items()},
+        "per_seed": per_seed,
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m quadtrav.ablation", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--cell", required=True, help="a key of ablation.cells")
+    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
+                        help="composed config to read (default: params.yaml)")
+    parser.add_argument("overrides", nargs="*", help="key=value (e.g. ablation.seeds=[0])")
+    args = parser.parse_args(argv)
+    run_main(lambda: run(args.cell, args.params, args.overrides))

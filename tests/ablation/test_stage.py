@@ -1,0 +1,70 @@
+"""The ablation stage: a cell trains every seed under the grid's budget, and resumes."""
+
+import json
+from pathlib import Path
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from quadtrav import tracking
+from quadtrav.ablation.stage import run
+from quadtrav.errors import QuadtravError
+from quadtrav.train.checkpoint import read_checkpoint
+
+from ..train.conftest import project  # noqa: F401  (the tiny training project fixture)
+
+GRID = ["ablation.seeds=[0,1]", "ablation.max_samples=800", "ablation.epoch_samples=400"]
+CELL = "baseline-train12-adam"
+
+
+def cell_runs(uri: str, cell: str) -> list:
+    client = MlflowClient(tracking_uri=uri)
+    experiment = client.get_experiment_by_name(tracking.DEFAULT_EXPERIMENT)
+    return client.search_runs([experiment.experiment_id], f"tags.cell = '{cell}'")
+
+
+def test_a_cell_trains_each_seed_with_its_optimizer_and_budget(project, monkeypatch,  # noqa: F811
+                                                               isolated_mlflow):
+    monkeypatch.chdir(project)
+    summary = run(CELL, overrides=GRID)
+    cell_dir = Path("data/ablation") / CELL
+    for seed in (0, 1):
+        info = read_checkpoint(cell_dir / f"s{seed}" / "best.ckpt")["info"]
+        assert info["optimizer"] == "adam" and info["seed"] == seed  # swapped from adadelta
+        assert info["train_set"] == "train12"
+        metrics = json.loads((cell_dir / f"s{seed}.json").read_text())
+        assert metrics["max_epochs"] == 2  # 800 samples in epochs of 400
+        assert summary["per_seed"][f"s{seed}"]["best_val_acc"] == metrics["best_val_acc"]
+    accs = [summary["per_seed"][s]["best_val_acc"] for s in ("s0", "s1")]
+    assert summary["mean"]["best_val_acc"] == pytest.approx(sum(accs) / 2, abs=1e-6)
+    assert summary["std"]["best_val_acc"] == pytest.approx(abs(accs[0] - accs[1]) / 2 ** 0.5,
+                                                           abs=1e-6)
+    assert json.loads(Path(f"reports/ablation/{CELL}.json").read_text()) == summary
+    runs = cell_runs(isolated_mlflow, CELL)
+    assert sorted(r.info.run_name for r in runs) == [f"ablation-{CELL}-s0",
+                                                     f"ablation-{CELL}-s1"]
+    assert {r.data.tags["optimizer"] for r in runs} == {"adam"}
+
+
+def test_a_cell_resumes_and_retrains_only_what_changed(project, monkeypatch,  # noqa: F811
+                                                       isolated_mlflow):
+    monkeypatch.chdir(project)
+    cell = "baseline-train12-adadelta"
+    run(cell, overrides=GRID)
+    assert len(cell_runs(isolated_mlflow, cell)) == 2
+    run(cell, overrides=GRID)  # everything done: nothing trained again
+    assert len(cell_runs(isolated_mlflow, cell)) == 2
+    (Path("data/ablation") / cell / "s1.config.json").unlink()  # as if interrupted in seed 1
+    run(cell, overrides=GRID)
+    assert len(cell_runs(isolated_mlflow, cell)) == 3
+    run(cell, overrides=[*GRID, "ablation.max_samples=400"])  # a new budget: both again
+    assert len(cell_runs(isolated_mlflow, cell)) == 5
+
+
+def test_unknown_cells_models_and_optimizers_are_named(project, monkeypatch):  # noqa: F811
+    monkeypatch.chdir(project)
+    with pytest.raises(QuadtravError, match=r"ablation\.cells: no cell 'nope'"):
+        run("nope", overrides=GRID)
+    with pytest.raises(QuadtravError, match=r"ablation\.cells\.baseline-train12-adam\."
+                                            r"optimizer: no such optimizer 'rmsprop'"):
+        run(CELL, overrides=[*GRID, f"ablation.cells.{CELL}.optimizer=rmsprop"])
