@@ -1,0 +1,1 @@
+"""Evaluation: classifiers on held-out terrains, traversability maps and their figures."""
