@@ -80,3 +80,114 @@ stages:
             cache: false
             x: epoch
             y: val_acc
+  ablation:
+    # one stage per cell of ablation.cells: architecture x data (2 x 2) and the optimizer
+    # swapped, every seed of ablation.seeds, all under the grid's common budget
+    foreach: ${ablation.cells}
+    do:
+      cmd: python -m quadtrav.ablation --cell ${key}
+      deps:
+        - data/datasets
+        - src/quadtrav/train
+        - src/quadtrav/ablation
+      params:
+        - ablation.seeds
+        - ablation.max_samples
+        - ablation.epoch_samples
+        - ablation.patience
+        - ablation.cells.${key}
+        - models.${item.model}
+        - optimizers.${item.optimizer}
+        - train
+      outs:
+        - data/ablation/${key}:
+            persist: true   # seeds already trained are kept: an interrupted cell resumes
+      metrics:
+        - reports/ablation/${key}.json:
+            cache: false
+  evaluate:
+    cmd: python -m quadtrav.evaluate
+    deps:
+      - data/datasets
+      - data/models
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/figures.py
+      - src/quadtrav/evaluate/config.py
+    params:
+      - evaluate.test_set
+      - evaluate.models
+      - evaluate.threshold
+      - evaluate.geometric
+      - evaluate.bootstrap
+      - dataset.patch
+    outs:
+      - data/evaluation/geometric.json
+      - data/evaluation/predictions.npz
+      - reports/per_terrain:
+          cache: false
+    metrics:
+      - reports/metrics:
+          cache: false
+    plots:
+      - data/evaluation/confusion:
+          template: confusion
+          x: predicted
+          y: actual
+      - reports/evaluation:
+          cache: false
+  maps:
+    cmd: python -m quadtrav.evaluate.map_stage
+    deps:
+      - data/terrains
+      - data/datasets
+      - data/models
+      - data/evaluation/geometric.json
+      - src/quadtrav/evaluate/map_stage.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/evaluate/maps.py
+      - src/quadtrav/dataset/patches.py
+      - src/quadtrav/evaluate/map_figure.py
+      - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/geometric.py
+    params:
+      - evaluate.test_set
+      - evaluate.models
+      - evaluate.maps
+      - dataset.patch
+    outs:
+      - data/maps:
+          persist: true   # maps already computed are kept: an interrupted run resumes
+    plots:
+      - reports/maps:
+          cache: false
+  compare:
+    cmd: python -m quadtrav.evaluate.compare
+    deps:
+      - data/datasets
+      - data/ablation
+      - reports/metrics
+      - src/quadtrav/evaluate/compare.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/figures.py
+    params:
+      - evaluate.test_set
+      - evaluate.models
+      - evaluate.threshold
+      - evaluate.paper
+      - ablation
+    outs:
+      - data/comparison:
+          persist: true   # per-checkpoint test results, keyed by the checkpoint's hash
+      - reports/comparison.md:
+          cache: false
+    metrics:
+      - reports/comparison.json:
+          cache: false
+    plots:
+      - reports/comparison.png:
+          cache: false

@@ -159,6 +159,42 @@ models:
     pool_size: 2
     dense: 128
     dropout: 0.5
-train: {seed: 0, max_samples: 1750000, max_epochs: 100, patience: 5, batch_size: 256,
-  val_set: val, num_workers: 0, accelerator: auto, deterministic: true, num_threads: 2,
-  progress_bar: true}
+train: {seed: 0, max_samples: 1750000, epoch_samples: 0, max_epochs: 100, patience: 5,
+  batch_size: 256, val_set: val, num_workers: 0, accelerator: auto, deterministic: true,
+  num_threads: 2, progress_bar: true}
+optimizers:
+  adam:
+    name: adam
+    lr: 0.001
+    betas: [0.9, 0.999]
+    eps: 1.0e-08
+    weight_decay: 0.0
+  adadelta: {name: adadelta, lr: 1.0, rho: 0.95, eps: 1.0e-06, weight_decay: 0.0}
+  sgd: {name: sgd, lr: 0.01, momentum: 0.9, nesterov: false, weight_decay: 0.0}
+ablation:
+  seeds: [0, 1, 2]
+  max_samples: 200000
+  epoch_samples: 100000
+  patience: 2
+  cells:
+    baseline-train12-adadelta: {model: baseline, train_set: train12, optimizer: adadelta}
+    baseline-train60-adadelta: {model: baseline, train_set: train60, optimizer: adadelta}
+    improved-train12-adam: {model: improved, train_set: train12, optimizer: adam}
+    improved-train60-adam: {model: improved, train_set: train60, optimizer: adam}
+    baseline-train12-adam: {model: baseline, train_set: train12, optimizer: adam}
+    improved-train60-adadelta: {model: improved, train_set: train60, optimizer: adadelta}
+evaluate:
+  test_set: test
+  models: [baseline, improved]
+  threshold: 0.5
+  geometric: {fit_set: train60}
+  bootstrap: {resamples: 1000, level: 0.95, seed: 0}
+  maps: {headings: 32, stride: 5, chunk: 8192}
+  paper:
+    baseline: {accuracy: 0.82, cell: baseline-train12-adadelta, setup: '12 heightmaps,
+        5-5-5, Adadelta'}
+    improved: {accuracy: 0.96, cell: improved-train60-adam, setup: '60 heightmaps,
+        32-64-128, Adam'}
+dwa: {v_min: 0.0, v_max: 0.45, w_max: 0.8, a_max: 0.5, alpha_max: 1.6, dt: 0.1, horizon_s: 3.0,
+  v_samples: 20, w_samples: 20, heading_gain: 0.2, progress_gain: 1.0, speed_gain: 1.0,
+  traversability_gain: 1.0, traversability_reduce: mean, reject_below: 0.5, goal_tolerance: 0.5}

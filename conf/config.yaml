@@ -10,4 +10,10 @@ defaults:
   - model@models.baseline: baseline
   - model@models.improved: improved
   - train: default
+  - optimizer@optimizers.adam: adam          # every optimizer config by name, for the
+  - optimizer@optimizers.adadelta: adadelta  # ablation's optimizer swaps
+  - optimizer@optimizers.sgd: sgd
+  - ablation: default
+  - evaluate: default
+  - dwa: default
   - _self_

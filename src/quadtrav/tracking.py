@@ -78,3 +78,29 @@ def log_params(params: Mapping[str, Any]) -> None:
     items = [(key, str(value)) for key, value in params.items()]
     for i in range(0, len(items), 100):
         mlflow.log_params(dict(items[i : i + 100]))
+
+
+@contextlib.contextmanager
+def resume_run(run_file: Path | str) -> Iterator[Any | None]:
+    """Reopen the MLflow run whose id a ``run.json`` holds (what the train stage writes
+    beside a checkpoint), to log more to it; yields None (logging nothing) when the file
+    is missing or the run is not in this store, e.g. a checkpoint trained elsewhere."""
+    import json
+
+    import mlflow
+    from mlflow.exceptions import MlflowException
+
+    run_file = Path(run_file)
+    try:
+        run_id = json.loads(run_file.read_text())["run_id"]
+    except (OSError, ValueError, KeyError, TypeError):
+        yield None
+        return
+    mlflow.set_tracking_uri(tracking_uri())
+    try:
+        mlflow.get_run(run_id)
+    except MlflowException:
+        yield None
+        return
+    with mlflow.start_run(run_id=run_id) as run:
+        yield run

@@ -1,0 +1,3 @@
+from quadtrav.evaluate.stage import main
+
+main()

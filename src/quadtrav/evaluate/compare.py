@@ -1,0 +1,296 @@
+"""The ``compare`` stage: the paper's table beside ours, and the ablation grid on test.
+
+    python -m quadtrav.evaluate.compare [--params params.yaml] [key=value ...]
+
+Every seed's checkpoint of every ablation cell (``data/ablation/<cell>/s<seed>/best.ckpt``)
+is evaluated on the test set (cached in ``data/comparison/<cell>-s<seed>.json`` by the
+checkpoint's and test set's hashes, so rebuilding the report re-evaluates only what
+changed). Writes:
+
+- ``reports/comparison.md``: the paper's Table 1 beside our headline models
+  (``reports/metrics/<name>.json`` from the ``evaluate`` stage) and the matching grid cells;
+  the grid, mean and spread over seeds; every effect the grid isolates (two cells that
+  differ in one factor only: data, architecture or optimizer);
+- ``reports/comparison.png``: test accuracy of every cell and seed, with the paper's figures;
+- ``reports/comparison.json`` (DVC metrics): per cell, the mean and sd over seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import json
+import statistics
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadtrav.ablation.config import AblationConfig, CellConfig, ablation_config
+from quadtrav.atomic import write_json, write_text
+from quadtrav.config import load_params
+from quadtrav.errors import QuadtravError, run_main
+from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
+from quadtrav.evaluate.metrics import classification_metrics
+from quadtrav.evaluate.stage import DATA_DIR, GEOMETRIC, METRICS_DIR, load_set
+
+ABLATION_DIR = Path("data/ablation")
+CACHE_DIR = Path("data/comparison")
+REPORT = Path("reports/comparison.md")
+FIGURE = Path("reports/comparison.png")
+SUMMARY = Path("reports/comparison.json")
+TEST_KEYS = ("accuracy", "balanced_accuracy", "auc", "fpr")
+TRAIN_KEYS = ("best_val_acc", "wall_s_to_best")
+FACTORS = ("model", "train_set", "optimizer")
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def seed_results(cell: str, seed: int, ablation_dir: Path, cache_dir: Path, test: Any,
+                 test_sha: str, threshold: float) -> dict[str, Any]:
+    """Test metrics (cached) and training figures of one trained seed of a cell."""
+    seed_dir = ablation_dir / cell
+    checkpoint = seed_dir / f"s{seed}" / "best.ckpt"
+    train_file = seed_dir / f"s{seed}.json"
+    for path in (checkpoint, train_file):
+        if not path.is_file():
+            raise QuadtravError(path, f"missing (run `dvc repro ablation@{cell}`)")
+    key = {"checkpoint": _sha256(checkpoint), "training": _sha256(train_file),
+           "test": test_sha, "threshold": threshold}
+    cache = cache_dir / f"{cell}-s{seed}.json"
+    if cache.is_file():
+        cached = json.loads(cache.read_text())
+        if cached.get("key") == key:
+            return cached["result"]
+    from quadtrav.evaluate.classifiers import CNNClassifier
+
+    print(f"compare: {cell} seed {seed} on the test set", flush=True)
+    prob = CNNClassifier.from_checkpoint(checkpoint).predict(test.patches)
+    metrics = classification_metrics(test.label.astype(np.int64), prob, threshold)
+    train = json.loads(train_file.read_text())
+    result = {**{k: round(float(metrics[k]), 6) if np.isfinite(metrics[k]) else None
+                 for k in TEST_KEYS},
+              **{k: train[k] for k in TRAIN_KEYS}}
+    write_json(cache, {"key": key, "result": result})
+    return result
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Mean and sample sd over seeds of every figure."""
+    keys = TEST_KEYS + TRAIN_KEYS
+    columns = {k: [float("nan") if r[k] is None else float(r[k]) for r in rows] for k in keys}
+
+    def finite(value: float) -> float | None:
+        return round(value, 6) if np.isfinite(value) else None
+
+    return {
+        "mean": {k: finite(statistics.fmean(v)) for k, v in columns.items()},
+        "std": {k: finite(statistics.stdev(v)) if len(v) > 1 else 0.0
+                for k, v in columns.items()},
+    }
+
+
+def effects(cells: dict[str, CellConfig], summary: dict[str, Any]) -> list[dict[str, Any]]:
+    """Every pair of cells that differ in exactly one factor: the change in mean test
+    accuracy and its standard error (from the seeds' spread)."""
+    found = []
+    for a, b in itertools.combinations(cells, 2):
+        differs = [f for f in FACTORS if getattr(cells[a], f) != getattr(cells[b], f)]
+        if len(differs) != 1:
+            continue
+        factor = differs[0]
+        low, high = sorted((a, b), key=lambda c: _factor_order(factor, getattr(cells[c],
+                                                                                factor)))
+        sa, sb = summary[low], summary[high]
+        stderr = (sa["std"]["accuracy"] ** 2 / sa["seeds"]
+                  + sb["std"]["accuracy"] ** 2 / sb["seeds"]) ** 0.5
+        fixed = ", ".join(f"{getattr(cells[a], f)}" for f in FACTORS if f != factor)
+        found.append({
+            "factor": factor, "from": getattr(cells[low], factor),
+            "to": getattr(cells[high], factor), "fixed": fixed, "cells": [low, high],
+            "accuracy_change": round(sb["mean"]["accuracy"] - sa["mean"]["accuracy"], 6),
+            "stderr": round(stderr, 6),
+            "fpr_change": (round(sb["mean"]["fpr"] - sa["mean"]["fpr"], 6)
+                           if _defined(sa["mean"]["fpr"]) and _defined(sb["mean"]["fpr"])
+                           else None),
+        })
+    return sorted(found, key=lambda e: (FACTORS.index(e["factor"]), e["fixed"]))
+
+
+def _factor_order(factor: str, value: str) -> tuple[int, str]:
+    """The paper's direction of change first: baseline -> improved, train12 -> train60,
+    adadelta -> adam."""
+    first = {"model": "baseline", "train_set": "train12", "optimizer": "adadelta"}[factor]
+    return (0 if value == first else 1, value)
+
+
+def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
+        data_dir: Path = DATA_DIR, metrics_dir: Path = METRICS_DIR,
+        ablation_dir: Path = ABLATION_DIR, cache_dir: Path = CACHE_DIR, report: Path = REPORT,
+        figure: Path = FIGURE, summary_file: Path = SUMMARY) -> dict[str, Any]:
+    loaded = load_params(params, list(overrides or []))
+    cfg = evaluate_config(loaded, params)
+    ablation = ablation_config(loaded, params)
+    for name, row in cfg.paper.items():
+        if row.cell not in ablation.cells:
+            raise QuadtravError(f"{params}: evaluate.paper.{name}.cell",
+                                f"no ablation cell {row.cell!r}")
+    test_file = data_dir / f"{cfg.test_set}.npz"
+    test = load_set(test_file)
+    test_sha = _sha256(test_file)
+    headline = {}
+    for name in [GEOMETRIC, *cfg.models]:
+        path = metrics_dir / f"{name}.json"
+        if not path.is_file():
+            raise QuadtravError(path, "missing (run `dvc repro evaluate`)")
+        headline[name] = json.loads(path.read_text())
+
+    per_seed: dict[str, dict[str, dict[str, Any]]] = {}
+    summary: dict[str, Any] = {}
+    for cell in ablation.cells:
+        per_seed[cell] = {f"s{seed}": seed_results(cell, seed, ablation_dir, cache_dir, test,
+                                                   test_sha, cfg.threshold)
+                          for seed in ablation.seeds}
+        summary[cell] = {"seeds": len(ablation.seeds),
+                         **summarise(list(per_seed[cell].values()))}
+    found = effects(ablation.cells, summary)
+    text = report_markdown(cfg, ablation, headline, summary, per_seed, found, len(test))
+    from quadtrav.evaluate.figures import comparison_figure
+    from quadtrav.figures import save_png
+
+    save_png(comparison_figure(ablation.cells, per_seed, cfg.paper, headline), figure)
+    write_text(report, text)
+    write_json(summary_file, {"cells": summary, "effects": found})
+    print(f"compare: wrote {report}, {figure} and {summary_file}")
+    return {"cells": summary, "effects": found}
+
+
+def _defined(value: float | None) -> bool:
+    return value is not None and bool(np.isfinite(value))
+
+
+def _pct(value: float | None, digits: int = 1) -> str:
+    return f"{100 * value:.{digits}f}%" if _defined(value) else "n/a"
+
+
+def _num(value: float | None, spec: str = ".3f") -> str:
+    return format(value, spec) if _defined(value) else "n/a"
+
+
+def _interval(row: dict[str, Any], key: str) -> str:
+    if row is None:
+        return "n/a"
+    ci = row["ci95"][key]
+    return f"{_pct(row[key])} [{_pct(ci['low'])}, {_pct(ci['high'])}]"
+
+
+def report_markdown(cfg: EvaluateConfig, ablation: AblationConfig,
+                    headline: dict[str, dict[str, Any]], summary: dict[str, Any],
+                    per_seed: dict[str, dict[str, dict[str, Any]]],
+                    found: list[dict[str, Any]], test_samples: int) -> str:
+    """The report: generated from the results only, every figure from the files above."""
+    seeds = ", ".join(str(s) for s in ablation.seeds)
+    lines = [
+        "# Comparison with the paper (Bonde 2025, Table 1)",
+        "",
+        "Generated by `dvc repro compare` (`python -m quadtrav.evaluate.compare`) from "
+        "`reports/metrics/*.json` and the ablation grid; do not edit by hand.",
+        "",
+        f"Test set: `{cfg.test_set}`, {test_samples:,} labeled patches from held-out terrains "
+        "(none of them in any training or validation set). Intervals are 95% bootstrap "
+        "intervals over test terrains.",
+        "",
+        "![comparison](comparison.png)",
+        "",
+        "## The paper's table beside ours",
+        "",
+        "| model | setup | paper accuracy | ours: headline model (full budget, seed 0) | "
+        f"ours: ablation cell, mean ± sd over seeds {seeds} | balanced acc. | AUC | FPR |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, paper in cfg.paper.items():
+        row = headline.get(name)
+        cell = summary[paper.cell]
+        lines.append(
+            f"| {name} | {paper.setup} | {_pct(paper.accuracy, 0)} | "
+            f"{_interval(row, 'accuracy')} | "
+            f"{_pct(cell['mean']['accuracy'])} ± {_pct(cell['std']['accuracy'])} | "
+            f"{_interval(row, 'balanced_accuracy')} | {_num(row and row['auc'])} | "
+            f"{_interval(row, 'fpr')} |")
+    geo = headline[GEOMETRIC]
+    lines += [
+        f"| geometric | slope, step, roughness filters (ETH style), thresholds fitted on "
+        f"`{cfg.geometric.fit_set}` | — | {_interval(geo, 'accuracy')} | — | "
+        f"{_interval(geo, 'balanced_accuracy')} | {_num(geo['auc'])} | {_interval(geo, 'fpr')} |",
+        "",
+        f"Majority-class accuracy on this test set: "
+        f"{_pct(max(geo['traversable_share'], 1 - geo['traversable_share']))} "
+        "(everything called traversable).",
+        "",
+        "## The ablation grid",
+        "",
+        f"Every cell trained with seeds {seeds} under one budget: {ablation.max_samples:,} "
+        f"training samples in epochs of {ablation.epoch_samples:,}, whatever its training set, "
+        "the best validation epoch kept. This budget is smaller than the headline models' "
+        "(see `conf/ablation/default.yaml`), so a cell can score below the headline model of "
+        "the same setup.",
+        "",
+        "| cell | model | training set | optimizer | test accuracy | balanced acc. | AUC | "
+        "FPR | val accuracy | s to best val |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, cell in ablation.cells.items():
+        mean, std = summary[name]["mean"], summary[name]["std"]
+        lines.append(
+            f"| {name} | {cell.model} | {cell.train_set} | {cell.optimizer} | "
+            f"{_pct(mean['accuracy'])} ± {_pct(std['accuracy'])} | "
+            f"{_pct(mean['balanced_accuracy'])} ± {_pct(std['balanced_accuracy'])} | "
+            f"{_num(mean['auc'])} ± {_num(std['auc'])} | {_pct(mean['fpr'])} ± "
+            f"{_pct(std['fpr'])} | {_pct(mean['best_val_acc'])} ± {_pct(std['best_val_acc'])} | "
+            f"{_num(mean['wall_s_to_best'], '.0f')} ± {_num(std['wall_s_to_best'], '.0f')} |")
+    lines += [
+        "",
+        "## What each change is worth",
+        "",
+        "Pairs of cells that differ in one factor only; change in mean test accuracy (± its "
+        "standard error from the seeds' spread) and in false-positive rate.",
+        "",
+        "| factor | change | with | test accuracy change | FPR change |",
+        "|---|---|---|---|---|",
+    ]
+    for e in found:
+        lines.append(f"| {e['factor']} | {e['from']} → {e['to']} | {e['fixed']} | "
+                     f"{100 * e['accuracy_change']:+.1f} ± {100 * e['stderr']:.1f} points | "
+                     f"{_num(e['fpr_change'] and 100 * e['fpr_change'], '+.1f')} points |")
+    lines += ["", "## Per seed", "", "| cell | seed | test accuracy | AUC | FPR | val accuracy |",
+              "|---|---|---|---|---|---|"]
+    for name, seeds_rows in per_seed.items():
+        for seed, r in seeds_rows.items():
+            lines.append(f"| {name} | {seed} | {_pct(r['accuracy'])} | {_num(r['auc'])} | "
+                         f"{_pct(r['fpr'])} | {_pct(r['best_val_acc'])} |")
+    lines += ["", "## Per terrain family (headline models)", "",
+              "| family | " + " | ".join(headline) + " |",
+              "|---|" + "---|" * len(headline)]
+    families = sorted(next(iter(headline.values()))["per_family"])
+    for family in families:
+        lines.append(f"| {family} | " + " | ".join(
+            _pct(headline[n]["per_family"][family]["accuracy"]) for n in headline) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m quadtrav.evaluate.compare",
+                                     description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
+                        help="composed config to read (default: params.yaml)")
+    parser.add_argument("overrides", nargs="*", help="key=value")
+    args = parser.parse_args(argv)
+    run_main(lambda: run(args.params, args.overrides))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,175 @@
+"""The ``maps`` stage: every classifier's traversability map of every test terrain.
+
+    python -m quadtrav.evaluate.map_stage [--params params.yaml] [key=value ...]
+
+For each heightmap of ``data/terrains/<evaluate.test_set>/`` and each classifier (the
+geometric baseline as the ``evaluate`` stage fitted it, ``data/evaluation/geometric.json``,
+and every model of ``evaluate.models``), P(traversable) at every ``evaluate.maps.stride``-th
+cell and ``evaluate.maps.headings`` headings (:func:`quadtrav.evaluate.maps.
+traversability_map`, batched). Writes ``data/maps/<classifier>/<terrain>.npz`` (what the
+``navigate`` stage plans on) and ``reports/maps/<terrain>.png``: the terrain beside each
+classifier's minimum over headings, with the test set's labeled rollout samples on top.
+
+Each map records a fingerprint of what it was computed from (heightmap, classifier file,
+patch geometry, map settings); a map whose fingerprint matches is kept, so an interrupted
+stage (``data/maps`` persists) resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from quadtrav.config import as_dict, load_params, section
+from quadtrav.dataset.config import DatasetConfig, PatchConfig
+from quadtrav.errors import QuadtravError, run_main
+from quadtrav.evaluate.config import MapsConfig, evaluate_config
+from quadtrav.evaluate.maps import TraversabilityMap, traversability_map
+from quadtrav.evaluate.stage import (
+    DATA_DIR,
+    EVAL_DIR,
+    GEOMETRIC,
+    MODELS_DIR,
+    load_cnn,
+    load_set,
+)
+from quadtrav.heightmap import SUFFIX, Heightmap
+
+TERRAINS_DIR = Path("data/terrains")
+MAPS_DIR = Path("data/maps")
+FIGURES_DIR = Path("reports/maps")
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def classifier_files(names: list[str], models_dir: Path, eval_dir: Path) -> dict[str, Path]:
+    """The file each classifier is loaded from (what its maps depend on)."""
+    files = {GEOMETRIC: eval_dir / "geometric.json",
+             **{name: models_dir / name / "best.ckpt" for name in names}}
+    for name, path in files.items():
+        if not path.is_file():
+            stage = "evaluate" if name == GEOMETRIC else f"train@{name}"
+            raise QuadtravError(path, f"missing (run `dvc repro {stage}`)")
+    return files
+
+
+def load_classifier(name: str, path: Path, patch: PatchConfig) -> Any:
+    """The geometric baseline or a trained model, checked against the patch geometry."""
+    if name != GEOMETRIC:
+        return load_cnn(path, name, patch.size)
+    from quadtrav.evaluate.geometric import GeometricClassifier
+
+    classifier = GeometricClassifier.from_dict(json.loads(path.read_text()))
+    spacing = patch.side_m / patch.size
+    if not math.isclose(classifier.spacing_m, spacing, rel_tol=1e-6):
+        raise QuadtravError(path, f"fitted on patches of {classifier.spacing_m:g} m spacing, "
+                                  f"the patch geometry has {spacing:g} m (dataset.patch); "
+                                  "run `dvc repro evaluate`")
+    return classifier
+
+
+def fingerprint(heightmap_file: Path, classifier_file: Path, patch: PatchConfig,
+                maps: MapsConfig) -> str:
+    parts = {"heightmap": sha256(heightmap_file), "classifier": sha256(classifier_file),
+             "patch": as_dict(patch), "headings": maps.headings, "stride": maps.stride}
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
+
+
+def _kept(path: Path, wanted: str) -> TraversabilityMap | None:
+    if not path.is_file():
+        return None
+    try:
+        tmap = TraversabilityMap.load(path)
+    except QuadtravError:
+        return None
+    return tmap if tmap.meta.get("fingerprint") == wanted else None
+
+
+def remove_stale(maps_dir: Path, files: dict[str, Path], heightmap_files: list[Path]) -> int:
+    """Delete maps of classifiers or terrains no longer configured (the folder persists
+    between runs, so nothing else would)."""
+    wanted = {(name, path.name) for name in files for path in heightmap_files}
+    stale = [path for path in maps_dir.glob(f"*/*{SUFFIX}")
+             if (path.parent.name, path.name) not in wanted]
+    for path in stale:
+        path.unlink()
+    for folder in maps_dir.glob("*"):
+        if folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
+    return len(stale)
+
+
+def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
+        terrains_dir: Path = TERRAINS_DIR, data_dir: Path = DATA_DIR,
+        models_dir: Path = MODELS_DIR, eval_dir: Path = EVAL_DIR, maps_dir: Path = MAPS_DIR,
+        figures_dir: Path = FIGURES_DIR) -> dict[str, Any]:
+    loaded = load_params(params, list(overrides or []))
+    cfg = evaluate_config(loaded, params)
+    patch = section(loaded, "dataset", DatasetConfig, params).patch
+    heightmap_files = sorted((terrains_dir / cfg.test_set).glob(f"*{SUFFIX}"))
+    if not heightmap_files:
+        raise QuadtravError(terrains_dir / cfg.test_set, "no heightmaps (run `dvc repro "
+                                                         "terrain`)")
+    files = classifier_files(cfg.models, models_dir, eval_dir)
+    test = load_set(data_dir / f"{cfg.test_set}.npz")
+
+    from quadtrav.evaluate.map_figure import map_figure, truth_from_dataset
+    from quadtrav.figures import save_png
+
+    loaded_classifiers: dict[str, Any] = {}
+    computed = kept = 0
+    started = time.perf_counter()
+    summary: dict[str, dict[str, float]] = {}
+    for heightmap_file in tqdm(heightmap_files, desc="maps", unit="terrain"):
+        heightmap = Heightmap.load(heightmap_file)
+        maps = []
+        for name, classifier_file in files.items():
+            out = maps_dir / name / heightmap_file.name
+            wanted = fingerprint(heightmap_file, classifier_file, patch, cfg.maps)
+            tmap = _kept(out, wanted)
+            if tmap is None:
+                if name not in loaded_classifiers:
+                    loaded_classifiers[name] = load_classifier(name, classifier_file, patch)
+                tmap = traversability_map(heightmap, loaded_classifiers[name], patch,
+                                          cfg.maps.headings, cfg.maps.stride,
+                                          chunk=cfg.maps.chunk)
+                tmap.meta.update({"fingerprint": wanted, "terrain": heightmap_file.stem})
+                tmap.save(out)
+                computed += 1
+            else:
+                kept += 1
+            maps.append(tmap)
+            summary.setdefault(name, {})[heightmap_file.stem] = round(
+                tmap.traversable_share(cfg.threshold), 4)
+        truth = truth_from_dataset(test, heightmap_file.stem, data_dir / f"{cfg.test_set}.npz")
+        save_png(map_figure(heightmap, maps, truth), figures_dir / f"{heightmap_file.stem}.png",
+                 dpi=80)
+    removed = remove_stale(maps_dir, files, heightmap_files)
+    tqdm.write(f"maps: {computed} computed, {kept} kept, {removed} stale removed; "
+               f"{len(heightmap_files)} terrains x {len(files)} classifiers in "
+               f"{time.perf_counter() - started:.0f} s")
+    return summary
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m quadtrav.evaluate.map_stage",
+                                     description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
+                        help="composed config to read (default: params.yaml)")
+    parser.add_argument("overrides", nargs="*", help="key=value (e.g. evaluate.maps.stride=10)")
+    args = parser.parse_args(argv)
+    run_main(lambda: run(args.params, args.overrides))
+
+
+if __name__ == "__main__":
+    main()
