@@ -90,5 +90,151 @@ def render_trial(
                f"largest deviation from the recorded base path {result.max_deviation_m:.4f} m")
 
 
+@app.command("traversability-map")
+def traversability_map_command(
+    heightmap_file: Annotated[Path, typer.Argument(
+        metavar="HEIGHTMAP", help="a heightmap .npz, e.g. data/terrains/test/<map>.npz")],
+    checkpoint: Annotated[Path, typer.Option(help="a trained CNN, data/models/<name>/best.ckpt")],
+    headings: Annotated[int, typer.Option(min=1, help="equally spaced headings per cell")] = 32,
+    stride: Annotated[int, typer.Option(min=1, help="classify every n-th sample in x and y")] = 1,
+    margin_m: Annotated[float, typer.Option(min=0.0, help="skip cells this close to the edge")
+                        ] = 0.0,
+    out: Annotated[Path, typer.Option(help="folder for <heightmap stem>.npz and .png")] = Path(
+        "reports/traversability"),
+    dataset: Annotated[Path | None, typer.Option(
+        help="ground truth: a dataset file (data/datasets/<set>.npz) holding this terrain")
+                       ] = None,
+    rollouts: Annotated[Path | None, typer.Option(
+        help="ground truth: this terrain's rollouts (data/rollouts/<map>.npz), labeled with "
+             "params' dataset.label")] = None,
+    flat_advancement_m: Annotated[float | None, typer.Option(
+        help="flat-ground advancement for labeling --rollouts (default: reports/dataset.json)")
+                                  ] = None,
+    params: Annotated[Path, typer.Option(
+        help="config for the patch geometry (unless the checkpoint stores it) and labels")
+                      ] = Path("params.yaml"),
+    progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+) -> None:
+    """Map a CNN's P(traversable) over a heightmap, at every cell and heading."""
+    import time
+
+    from quadtrav.figures import save_png
+    from quadtrav.heightmap import Heightmap
+
+    try:
+        heightmap = Heightmap.load(heightmap_file)
+        from quadtrav.evaluate.classifiers import CNNClassifier
+        from quadtrav.evaluate.map_figure import map_figure
+        from quadtrav.evaluate.maps import traversability_map
+
+        classifier = CNNClassifier.from_checkpoint(checkpoint)
+        patch_cfg = _map_patch_config(classifier.info or {}, checkpoint, params)
+        if classifier.patch_size != patch_cfg.size:
+            raise QuadtravError(checkpoint, f"takes {classifier.patch_size} x "
+                                f"{classifier.patch_size} patches, but the patch geometry "
+                                f"({params}: dataset.patch.size) has {patch_cfg.size}")
+        truth = _map_truth(heightmap, heightmap_file, dataset, rollouts, flat_advancement_m,
+                           params)
+        started = time.perf_counter()
+        try:
+            tmap = traversability_map(heightmap, classifier, patch_cfg, headings, stride,
+                                      margin_m, progress=progress)
+        except ValueError as exc:
+            raise QuadtravError(heightmap_file, str(exc)) from exc
+        seconds = time.perf_counter() - started
+        tmap.meta["checkpoint"] = str(checkpoint)
+        npz = tmap.save(out / f"{heightmap_file.stem}.npz")
+        png = save_png(map_figure(heightmap, [tmap], truth), out / f"{heightmap_file.stem}.png")
+    except QuadtravError as error:
+        fail(error)
+    ny, nx = tmap.prob.shape[1:]
+    typer.echo(f"wrote {npz} and {png}: {classifier.name} on {nx} x {ny} cells x {headings} "
+               f"headings, {100 * tmap.traversable_share():.1f}% of cells traversable in every "
+               f"heading (P >= 0.5), mapped in {seconds:.1f} s")
+
+
+def _map_patch_config(info: dict, checkpoint: Path, params: Path):
+    """The patch geometry a checkpoint was trained with: its ``info["patch"]`` if stored,
+    else params.yaml's ``dataset.patch``."""
+    from dataclasses import fields
+
+    from quadtrav.config import load_params, section
+    from quadtrav.dataset.config import DatasetConfig, PatchConfig
+
+    stored = info.get("patch")
+    if isinstance(stored, dict):
+        known = {f.name for f in fields(PatchConfig)}
+        try:
+            return PatchConfig(**{k: v for k, v in stored.items() if k in known})
+        except TypeError as exc:
+            raise QuadtravError(checkpoint, f"bad stored patch geometry ({exc})") from exc
+    return section(load_params(params), "dataset", DatasetConfig, params).patch
+
+
+def _map_truth(heightmap, heightmap_file: Path, dataset: Path | None, rollouts: Path | None,
+               flat_advancement_m: float | None, params: Path):
+    """Ground truth for the map figure: this terrain's labeled samples, or None."""
+    import json
+
+    from quadtrav.config import load_params, section
+    from quadtrav.dataset.config import DatasetConfig
+    from quadtrav.dataset.records import PatchSet
+    from quadtrav.evaluate.map_figure import truth_from_dataset, truth_from_rollouts
+    from quadtrav.rollouts.config import RolloutsConfig
+    from quadtrav.rollouts.records import TerrainRollouts
+
+    name = str(heightmap.meta.get("name") or heightmap_file.stem)
+    if dataset is not None and rollouts is not None:
+        raise QuadtravError("--dataset/--rollouts", "give one source of ground truth, not both")
+    if dataset is not None:
+        return truth_from_dataset(PatchSet.load(dataset), name, dataset)
+    if rollouts is None:
+        return None
+    records = TerrainRollouts.load(rollouts)
+    if records.meta.get("map", name) != name:
+        raise QuadtravError(rollouts, f"holds rollouts of '{records.meta.get('map')}', "
+                            f"not of '{name}'")
+    cfg = load_params(params)
+    label_cfg = section(cfg, "dataset", DatasetConfig, params).label
+    record_hz = section(cfg, "rollouts", RolloutsConfig, params).record_hz
+    if flat_advancement_m is None:
+        report = Path("reports/dataset.json")
+        try:
+            flat_advancement_m = float(
+                json.loads(report.read_text())["calibration"]["flat_advancement_m"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise QuadtravError(report, "no flat-ground calibration to label --rollouts with "
+                                "(run the dataset stage, or give --flat-advancement-m)") from exc
+    return truth_from_rollouts(records, label_cfg, flat_advancement_m, record_hz)
+
+
+@app.command("evaluate-heightmap")
+def evaluate_heightmap(
+    files: Annotated[list[Path], typer.Argument(
+        metavar="FILE...", help="heightmaps (.npz), e.g. made by `quadtrav import-heightmap`")],
+    out: Annotated[Path, typer.Option(help="folder for one <heightmap name>/ folder each")
+                   ] = Path("reports/heightmaps"),
+    params: Annotated[Path, typer.Option(help="config: robot, rollouts, dataset, evaluate")
+                      ] = Path("params.yaml"),
+    model: Annotated[list[str] | None, typer.Option(
+        "--model", help="a model of models.* to evaluate besides the geometric baseline "
+                        "(repeat for several; default: evaluate.models)")] = None,
+    overrides: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="KEY=VALUE", help="config override, repeatable, e.g. "
+                                           "--set rollouts.trials_per_map=4")] = None,
+    progress: Annotated[bool, typer.Option(help="show progress lines and bars")] = True,
+) -> None:
+    """Any heightmap, end to end: rollouts, labels, metrics and maps of every classifier."""
+    from quadtrav.evaluate.heightmap_eval import evaluate_heightmaps, summary_lines
+
+    try:
+        reports = evaluate_heightmaps(files, out, params, overrides or [], model or None,
+                                      progress)
+    except QuadtravError as error:
+        fail(error)
+    for line in summary_lines(reports, out):
+        typer.echo(line)
+
+
 if __name__ == "__main__":
     app()
