@@ -1,0 +1,1 @@
+"""Local navigation: the Dynamic Window Approach planner with a traversability cost."""

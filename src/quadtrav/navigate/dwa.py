@@ -1,0 +1,397 @@
+"""The Dynamic Window Approach local planner (Fox, Burgard & Thrun 1997) with a
+traversability cost, vectorised over every (v, w) sample at once.
+
+Conventions: world frame x, y in metres, yaw in radians counter-clockwise from +x; v is the
+forward speed along the heading (m/s), w the yaw rate (rad/s, counter-clockwise positive).
+The robot is a unicycle: it holds each command for one control period ``dt``.
+
+One planning step (:func:`plan`):
+
+1. the *dynamic window*: the velocities the accelerations reach within one ``dt``,
+   intersected with the velocity limits (:func:`dynamic_window`);
+2. ``v_samples x w_samples`` pairs evenly spaced over the window (:func:`velocity_samples`),
+   each rolled out as a constant-velocity arc over the horizon, exactly (:func:`rollout`);
+3. each trajectory scored by four costs, each normalised to [0, 1] and weighted by its
+   ``<term>_gain`` (:func:`score`):
+
+   - **heading**: ``|bearing to the goal - heading| / pi`` at the trajectory's end;
+   - **progress**: the change of distance to the goal over the trajectory,
+     ``0.5 + 0.5 (d_end - d_now) / (v_max horizon_s)`` clipped to [0, 1] (0: as much
+     closer as the fastest robot could get, 0.5: no closer, 1: that much farther);
+   - **speed**: ``(v_max - v) / (v_max - v_min)``: prefer fast;
+   - **traversability**: ``1 - mean`` (or ``1 - min``, ``traversability_reduce``) of
+     P(traversable) at the trajectory's poses, looked up at the heading of travel (yaw, or
+     yaw + pi when reversing);
+
+   a trajectory that walks through any pose with P(traversable) < ``reject_below`` is
+   inadmissible, like one through a lethal cell of a ROS costmap. Turning on the spot
+   (v = 0) is never rejected: the robot already stands there. A trajectory that comes
+   within ``goal_tolerance`` of the goal *ends* there: its later poses are not scored
+   (the robot will stop there), and its heading cost is 0;
+4. the admissible sample of least total cost is commanded. If there is none, the robot
+   brakes (v as near 0 as the window allows) and turns toward the goal's side as fast as
+   the window allows, rather than drive on into a lethal region. Within
+   ``goal_tolerance`` of the goal it brakes to (0, 0).
+
+The traversability comes from any :class:`CostSource`, e.g. a
+:class:`quadtrav.evaluate.maps.TraversabilityMap`; :func:`prepare` turns such a map into a
+:class:`GridLookup` with the same values, precomputed for speed (a step of 400 samples x 30
+poses then takes well under 2 ms on 2 CPU cores).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from quadtrav.navigate.config import DWAConfig
+
+State = tuple[float, float, float, float, float]
+"""(x, y, yaw, v, w): the current pose (m, m, rad) and velocity (m/s, rad/s)."""
+Goal = tuple[float, float]
+"""(x, y), metres."""
+Window = tuple[float, float, float, float]
+"""(v_lo, v_hi, w_lo, w_hi): the velocities one step may command, m/s and rad/s."""
+
+TERMS = ("heading", "progress", "speed", "traversability")
+"""The cost terms, each in [0, 1], weighted by ``<term>_gain``."""
+
+_EDGE = 1e-9
+"""Tolerance (in cells) for a point on a map's border to count as inside, as the map's."""
+_FAST_YAW = 1e6
+"""|yaw| (rad) up to which :class:`GridLookup` finds headings without wrapping first."""
+
+
+class CostSource(Protocol):
+    """What the planner asks about the terrain, e.g. a
+    :class:`quadtrav.evaluate.maps.TraversabilityMap` or a :class:`GridLookup`."""
+
+    def lookup(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """P(traversable) in [0, 1] at poses (arrays of one shape; m, m, rad)."""
+        ...
+
+
+@dataclass
+class Scores:
+    """Every sample's cost terms (each (S,), in [0, 1]), admissibility and total."""
+
+    heading: np.ndarray
+    progress: np.ndarray
+    speed: np.ndarray
+    traversability: np.ndarray
+    admissible: np.ndarray
+    """(S,) bool: walks through no pose with P(traversable) < reject_below."""
+    total: np.ndarray
+    """(S,) the weighted sum of the terms (inadmissible samples included)."""
+
+
+@dataclass
+class Plan:
+    """One planning step's decision."""
+
+    v: float
+    """m/s, the commanded forward speed."""
+    w: float
+    """rad/s, the commanded yaw rate."""
+    cost: float
+    """Total cost of the chosen sample; ``inf`` when none was admissible, 0 at the goal."""
+    trajectory: np.ndarray
+    """(T + 1, 3) x, y, yaw of the command held over the horizon, from the current pose."""
+    admissible: bool
+    """Whether any sample was admissible (False: the robot brakes and turns)."""
+    reached: bool = False
+    """The goal was within ``goal_tolerance``: the robot brakes to (0, 0)."""
+    terms: dict[str, float] = field(default_factory=dict)
+    """The chosen sample's cost terms (empty when braking)."""
+
+
+def wrap(angle: np.ndarray | float) -> np.ndarray:
+    """Angles wrapped to [-pi, pi), radians."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def dynamic_window(v: float, w: float, cfg: DWAConfig) -> Window:
+    """(v_lo, v_hi, w_lo, w_hi): the velocity limits intersected with what the acceleration
+    limits reach from (v, w) within one dt. Should the current velocity lie so far outside
+    the limits that the two do not meet, that axis's window is the one reachable value
+    nearest the limits."""
+    return (*_window(v, cfg.v_min, cfg.v_max, cfg.a_max * cfg.dt),
+            *_window(w, -cfg.w_max, cfg.w_max, cfg.alpha_max * cfg.dt))
+
+
+def _window(value: float, low: float, high: float, reach: float) -> tuple[float, float]:
+    lo, hi = max(low, value - reach), min(high, value + reach)
+    if lo > hi:
+        lo = hi = min(max(min(max(value, low), high), value - reach), value + reach)
+    return lo, hi
+
+
+def axis_samples(lo: float, hi: float, count: int) -> np.ndarray:
+    """``count`` values evenly spaced over [lo, hi]; the one nearest 0 becomes exactly 0
+    when 0 lies in the interval (so stopping and driving straight are always samples)."""
+    values = np.linspace(lo, hi, count)
+    if lo <= 0.0 <= hi:
+        values[np.argmin(np.abs(values))] = 0.0
+    return values
+
+
+def window_axes(window: Window, cfg: DWAConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(vs (v_samples,), ws (w_samples,)): the sampled speeds and yaw rates of a window."""
+    v_lo, v_hi, w_lo, w_hi = window
+    return axis_samples(v_lo, v_hi, cfg.v_samples), axis_samples(w_lo, w_hi, cfg.w_samples)
+
+
+def velocity_samples(window: Window, cfg: DWAConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(V, W), each (v_samples * w_samples,): the grid over the window, v-major (sample
+    ``i * w_samples + j`` is the i-th speed with the j-th yaw rate)."""
+    vs, ws = window_axes(window, cfg)
+    return np.repeat(vs, len(ws)), np.tile(ws, len(vs))
+
+
+def rollout(x: float, y: float, yaw: float, v: np.ndarray | float, w: np.ndarray | float,
+            cfg: DWAConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(X, Y, YAW), each (S, T): the poses at t = dt, 2 dt, ..., horizon_s of each of the S
+    commands (v[s], w[s]) held from the pose (x, y, yaw); T = horizon_s / dt. YAW is not
+    wrapped.
+
+    Exact unicycle arcs in closed form, no loop: after time t the robot has turned ``w t``
+    and moved along the chord of length ``v t sinc(w t / 2)`` at the mean heading
+    ``yaw + w t / 2`` (the straight line when w = 0). The chord is v times a function of
+    (w, t), so the trigonometry is done once per distinct w (a window's grid has
+    ``w_samples`` of them), not once per pose."""
+    v, w = np.broadcast_arrays(np.atleast_1d(np.asarray(v, np.float64)),
+                               np.atleast_1d(np.asarray(w, np.float64)))
+    rates, which = np.unique(w, return_inverse=True)
+    unit_x, unit_y, turned = _arcs(yaw, rates, cfg)
+    v = v[:, None]
+    return (x + v * unit_x.take(which, axis=0), y + v * unit_y.take(which, axis=0),
+            turned.take(which, axis=0))
+
+
+def _arcs(yaw: float, w: np.ndarray, cfg: DWAConfig) -> tuple[np.ndarray, ...]:
+    """(U, T) each, for U yaw rates: the displacement in x and in y per unit of v (metres
+    per m/s) after t = dt .. horizon_s, and the heading then (rad)."""
+    t = cfg.dt * np.arange(1, cfg.steps + 1)
+    half = 0.5 * w[:, None] * t
+    mid = yaw + half
+    length = t * np.sinc(half / np.pi)  # np.sinc(u) = sin(pi u) / (pi u)
+    return length * np.cos(mid), length * np.sin(mid), mid + half
+
+
+def _grid_rollout(x: float, y: float, yaw: float, vs: np.ndarray, ws: np.ndarray,
+                  cfg: DWAConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`rollout` of the grid ``vs x ws`` (v-major, like :func:`velocity_samples`)."""
+    unit_x, unit_y, turned = _arcs(yaw, ws, cfg)
+    v = vs[:, None, None]
+    shape = (len(vs) * len(ws), cfg.steps)
+    yaws = np.broadcast_to(turned, (len(vs), *turned.shape)).reshape(shape)
+    return (x + v * unit_x).reshape(shape), (y + v * unit_y).reshape(shape), yaws
+
+
+def score(X: np.ndarray, Y: np.ndarray, YAW: np.ndarray, V: np.ndarray, state: State,
+          goal: Goal, cfg: DWAConfig, trav: CostSource | None = None) -> Scores:
+    """The cost terms of S trajectories (X, Y, YAW (S, T) from :func:`rollout`, V (S,)
+    their speeds) from ``state`` toward ``goal``, as the module's docstring defines them.
+    ``trav=None`` scores the goal alone (traversability 0, every sample admissible)."""
+    samples, steps = X.shape
+    gx, gy = goal
+    dx, dy = gx - X, gy - Y
+    within = dx * dx + dy * dy <= cfg.goal_tolerance ** 2
+    reached = within.any(axis=1)
+    end = np.where(reached, within.argmax(axis=1), steps - 1)  # each trajectory's last pose
+    rows = np.arange(samples)
+    end_dx, end_dy = dx[rows, end], dy[rows, end]
+    bearing = np.arctan2(end_dy, end_dx)
+    heading = np.where(reached, 0.0, np.abs(wrap(bearing - YAW[rows, end])) / np.pi)
+    now = np.hypot(gx - state[0], gy - state[1])
+    change = (np.hypot(end_dx, end_dy) - now) / (cfg.v_max * cfg.horizon_s)
+    progress = np.clip(0.5 + 0.5 * change, 0.0, 1.0)
+    speed = (cfg.v_max - V) / (cfg.v_max - cfg.v_min)
+    if trav is None:
+        traversability, admissible = np.zeros(samples), np.ones(samples, bool)
+    else:
+        traversability, admissible = _traversability(X, Y, YAW, V, end, cfg, trav)
+    total = (cfg.heading_gain * heading + cfg.progress_gain * progress
+             + cfg.speed_gain * speed + cfg.traversability_gain * traversability)
+    return Scores(heading, progress, speed, traversability, admissible, total)
+
+
+def _traversability(X: np.ndarray, Y: np.ndarray, YAW: np.ndarray, V: np.ndarray,
+                    end: np.ndarray, cfg: DWAConfig,
+                    trav: CostSource) -> tuple[np.ndarray, np.ndarray]:
+    """(S,) cost 1 - P(traversable) reduced over each trajectory's poses up to ``end``, and
+    (S,) admissible: walks through no such pose with P < reject_below."""
+    travel = YAW if V.min() >= 0 else YAW + np.where(V < 0, np.pi, 0.0)[:, None]
+    prob = np.asarray(trav.lookup(X, Y, travel))
+    if (end == X.shape[1] - 1).all():  # no trajectory ends early: score every pose
+        if cfg.traversability_reduce == "min":
+            reduced = prob.min(axis=1)
+        else:
+            reduced = prob.mean(axis=1, dtype=np.float64)
+        lethal = (prob < cfg.reject_below).any(axis=1)
+    else:
+        scored = np.arange(X.shape[1]) <= end[:, None]
+        if cfg.traversability_reduce == "min":
+            reduced = np.where(scored, prob, np.inf).min(axis=1)
+        else:
+            reduced = np.where(scored, prob, 0.0).sum(axis=1, dtype=np.float64) / (end + 1)
+        lethal = ((prob < cfg.reject_below) & scored).any(axis=1)
+    return 1.0 - reduced.astype(np.float64), ~(lethal & (V != 0))
+
+
+def plan(state: State, goal: Goal, cfg: DWAConfig, trav: CostSource | None = None) -> Plan:
+    """One DWA step from ``state`` = (x, y, yaw, v, w) toward ``goal`` = (x, y) over the
+    traversability ``trav`` (None: the goal alone), as the module's docstring describes.
+    Planning repeatedly on one TraversabilityMap, pass ``prepare(map)`` instead of the
+    map: the same values, in about half the time."""
+    x, y, yaw, v, w = (float(value) for value in state)
+    yaw = float(wrap(yaw))
+    window = dynamic_window(v, w, cfg)
+    if np.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_tolerance:
+        return _brake((x, y, yaw), window, 0.0, cfg, admissible=True, reached=True)
+    vs, ws = window_axes(window, cfg)
+    X, Y, YAW = _grid_rollout(x, y, yaw, vs, ws, cfg)
+    V = np.repeat(vs, len(ws))
+    scores = score(X, Y, YAW, V, (x, y, yaw, v, w), goal, cfg, trav)
+    if not scores.admissible.any():
+        bearing = np.arctan2(goal[1] - y, goal[0] - x)
+        turn = float(np.clip(wrap(bearing - yaw) / cfg.dt, -cfg.w_max, cfg.w_max))
+        return _brake((x, y, yaw), window, turn, cfg, admissible=False, reached=False)
+    best = int(np.argmin(np.where(scores.admissible, scores.total, np.inf)))
+    trajectory = _with_start((x, y, yaw), X[best], Y[best], YAW[best])
+    terms = {name: float(getattr(scores, name)[best]) for name in TERMS}
+    return Plan(float(V[best]), float(ws[best % len(ws)]), float(scores.total[best]),
+                trajectory, admissible=True, terms=terms)
+
+
+def _brake(pose: tuple[float, float, float], window: Window, turn: float, cfg: DWAConfig,
+           admissible: bool, reached: bool) -> Plan:
+    """Command v as near 0 and w as near ``turn`` as the window allows."""
+    v_lo, v_hi, w_lo, w_hi = window
+    v, w = float(np.clip(0.0, v_lo, v_hi)), float(np.clip(turn, w_lo, w_hi))
+    X, Y, YAW = rollout(*pose, v, w, cfg)
+    cost = 0.0 if reached else float("inf")
+    return Plan(v, w, cost, _with_start(pose, X[0], Y[0], YAW[0]), admissible, reached)
+
+
+def _with_start(pose: tuple[float, float, float], x: np.ndarray, y: np.ndarray,
+                yaw: np.ndarray) -> np.ndarray:
+    """(T + 1, 3): the start pose, then the trajectory's."""
+    return np.concatenate([np.array([pose]), np.stack([x, y, yaw], axis=1)])
+
+
+class GridLookup:
+    """The values of :meth:`TraversabilityMap.lookup <quadtrav.evaluate.maps.
+    TraversabilityMap.lookup>` (bilinear in x, y, linear and periodic in heading, 0 outside
+    the grid), computed faster for the planner's many poses: the probabilities are kept as
+    one flat float64 array with heading 0 repeated after the last, so each of the eight
+    neighbours of a pose is one ``take`` at a fixed offset. It copies the map (K + 1) x ny x
+    nx x 8 bytes (0.45 MB for 41 x 41 cells x 32 headings)."""
+
+    BLOCK = 4096
+    """Poses computed at a time."""
+
+    def __init__(self, prob: np.ndarray, x: np.ndarray, y: np.ndarray):
+        """``prob`` (K, ny, nx) at headings 2 pi k / K and the cells' coordinates ``x``
+        (nx,) and ``y`` (ny,), metres, equally spaced and increasing (as the map's)."""
+        prob = np.asarray(prob, np.float64)
+        self.headings, self.ny, self.nx = prob.shape
+        self.flat = np.concatenate([prob, prob[:1]]).ravel()
+        self.x0, self.x_step = _origin_step(np.asarray(x, np.float64))
+        self.y0, self.y_step = _origin_step(np.asarray(y, np.float64))
+        dx, dy, dk = int(self.nx > 1), self.nx * int(self.ny > 1), self.ny * self.nx
+        self.power_of_two = self.headings & (self.headings - 1) == 0  # k % K as k & (K - 1)
+        offsets = (0, dx, dy, dx + dy, dk, dk + dx, dk + dy, dk + dx + dy)
+        self.shifted = [self.flat[offset:] for offset in offsets]
+        """The eight neighbours' views: ``shifted[n][i]`` is the n-th neighbour of flat
+        index i (x, then y, then heading + 1)."""
+
+    @classmethod
+    def of(cls, trav_map: object) -> GridLookup:
+        """From a :class:`quadtrav.evaluate.maps.TraversabilityMap` (``prob``, ``x``, ``y``,
+        ``yaw`` with yaw = 2 pi k / K)."""
+        return cls(trav_map.prob, trav_map.x, trav_map.y)  # type: ignore[attr-defined]
+
+    def lookup(self, x: np.ndarray | float, y: np.ndarray | float,
+               yaw: np.ndarray | float) -> np.ndarray:
+        """float32 P(traversable) at world poses (m, m, rad; arrays broadcast together),
+        0 outside the grid. Computed ``BLOCK`` poses at a time, so the temporaries stay
+        small and in cache, and are reused rather than page-faulted in afresh."""
+        x, y, yaw = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64),
+                                        np.asarray(yaw, np.float64))
+        out = np.empty(x.shape, np.float32)
+        flat_out = out.reshape(-1)
+        x, y, yaw = x.reshape(-1), y.reshape(-1), yaw.reshape(-1)
+        for start in range(0, len(flat_out), self.BLOCK):
+            part = slice(start, start + self.BLOCK)
+            flat_out[part] = self._lookup(x[part], y[part], yaw[part])
+        return out
+
+    def _lookup(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """float64 values of 1-D poses."""
+        ix, tx, inside = _cell(x, self.x0, self.x_step, self.nx)
+        iy, ty, inside_y = _cell(y, self.y0, self.y_step, self.ny)
+        inside &= inside_y
+        if not (np.abs(yaw) <= _FAST_YAW).all():  # huge or not finite: wrap first
+            inside &= np.isfinite(yaw)
+            yaw = np.mod(np.where(np.isfinite(yaw), yaw, 0.0), 2 * np.pi)
+        fk = yaw * (self.headings / (2 * np.pi))
+        k = np.floor(fk)
+        tk = fk - k
+        k = k.astype(np.int64)
+        k = k & (self.headings - 1) if self.power_of_two else k % self.headings
+        k *= self.ny
+        k += iy
+        k *= self.nx
+        k += ix  # the flat index of the pose's lower corner (heading k, cell iy, ix)
+        p = [shifted.take(k) for shifted in self.shifted]
+        near = _bilinear(p[0], p[1], p[2], p[3], tx, ty)
+        far = _bilinear(p[4], p[5], p[6], p[7], tx, ty)
+        far -= near
+        far *= tk
+        far += near
+        far *= inside
+        return far
+
+
+def prepare(trav: CostSource | None) -> CostSource | None:
+    """A :class:`GridLookup` for a traversability map (anything with ``prob``, ``x``, ``y``
+    and ``yaw``), any other cost source (or None) as it is."""
+    if trav is not None and all(hasattr(trav, name) for name in ("prob", "x", "y", "yaw")):
+        return GridLookup.of(trav)
+    return trav
+
+
+def _origin_step(coords: np.ndarray) -> tuple[float, float]:
+    """An equally spaced axis's first coordinate and spacing (1 for a single cell)."""
+    n = len(coords)
+    step = float((coords[-1] - coords[0]) / (n - 1)) if n > 1 else 1.0
+    return float(coords[0]), step
+
+
+def _bilinear(p00: np.ndarray, p01: np.ndarray, p10: np.ndarray, p11: np.ndarray,
+              tx: np.ndarray, ty: np.ndarray) -> np.ndarray:
+    """Interpolate corners p<y><x> at fractions tx, ty (overwrites p00 and p10)."""
+    p01 -= p00
+    p01 *= tx
+    p00 += p01  # lerp at y0
+    p11 -= p10
+    p11 *= tx
+    p10 += p11  # lerp at y1
+    p10 -= p00
+    p10 *= ty
+    p00 += p10
+    return p00
+
+
+def _cell(values: np.ndarray, origin: float, step: float,
+          count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each value's lower cell index along an axis, its fraction toward the next cell, and
+    whether it lies on the grid (NaN does not; it gets cell 0)."""
+    f = (values - origin) / step
+    inside = (f >= -_EDGE) & (f <= count - 1 + _EDGE)
+    f = np.fmin(np.fmax(f, 0.0), count - 1.0)  # fmax turns NaN into 0
+    i = np.minimum(f.astype(np.int64), max(count - 2, 0))
+    return i, f - i, inside

@@ -1,0 +1,287 @@
+"""The DWA local planner: its parts, and closed-loop runs on synthetic traversability maps
+with the robot a perfect unicycle that holds each planned (v, w) for dt."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from quadtrav.config import load_params, section
+from quadtrav.errors import QuadtravError
+from quadtrav.evaluate.maps import TraversabilityMap, headings_of
+from quadtrav.navigate.config import DWAConfig, check, dwa_config
+from quadtrav.navigate.dwa import (
+    GridLookup,
+    Plan,
+    dynamic_window,
+    plan,
+    prepare,
+    rollout,
+    velocity_samples,
+)
+from tests.conftest import ROOT
+
+CELLS, RESOLUTION, HEADINGS = 41, 0.25, 32  # 10 x 10 m
+
+
+def load_bench():
+    """benchmarks/bench_dwa.py as a module (the plain loop reference lives there)."""
+    spec = importlib.util.spec_from_file_location("bench_dwa", ROOT / "benchmarks/bench_dwa.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def cfg() -> DWAConfig:
+    conf = OmegaConf.create({"dwa": OmegaConf.load(ROOT / "conf/dwa/default.yaml")})
+    return dwa_config(conf, "conf/dwa/default.yaml")
+
+
+def grid_map(blocked: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> TraversabilityMap:
+    """P = 1 everywhere but where ``blocked(x, y)`` (metres), P = 0 there, every heading."""
+    coords = RESOLUTION * np.arange(CELLS)
+    gx, gy = np.meshgrid(coords, coords)
+    free = np.where(blocked(gx, gy), 0.0, 1.0)
+    return TraversabilityMap(np.broadcast_to(free, (HEADINGS, CELLS, CELLS)), coords, coords,
+                             headings_of(HEADINGS), "synthetic")
+
+
+FLAT = grid_map(lambda x, y: np.zeros_like(x, bool))
+
+
+@dataclass
+class Run:
+    states: list[tuple[float, float, float, float, float]]
+    """The state before each plan (and the last one after)."""
+    plans: list[Plan]
+
+    @property
+    def final(self) -> tuple[float, float, float, float, float]:
+        return self.states[-1]
+
+
+def drive(start: tuple[float, float, float], goal: tuple[float, float], cfg: DWAConfig,
+          trav: TraversabilityMap | None, seconds: float) -> Run:
+    """Plan, hold the command for dt as a perfect unicycle (exact arc), repeat; stop once
+    the planner reports the goal reached and the robot stands still."""
+    source = prepare(trav)
+    state = (*start, 0.0, 0.0)
+    run = Run([state], [])
+    for _ in range(int(round(seconds / cfg.dt))):
+        step = plan(state, goal, cfg, source)
+        run.plans.append(step)
+        x, y, yaw = (float(value[0, 0]) for value in rollout(*state[:3], step.v, step.w, cfg))
+        state = (x, y, yaw, step.v, step.w)
+        run.states.append(state)
+        if step.reached and step.v == 0.0 and step.w == 0.0:
+            break
+    return run
+
+
+def distance(state, goal) -> float:
+    return math.hypot(goal[0] - state[0], goal[1] - state[1])
+
+
+def assert_within_limits(run: Run, cfg: DWAConfig) -> None:
+    """Every command within the velocity limits and one dt's acceleration of the last."""
+    slack = 1e-9
+    for before, step in zip(run.states, run.plans, strict=False):
+        assert cfg.v_min - slack <= step.v <= cfg.v_max + slack
+        assert abs(step.w) <= cfg.w_max + slack
+        assert abs(step.v - before[3]) <= cfg.a_max * cfg.dt + slack
+        assert abs(step.w - before[4]) <= cfg.alpha_max * cfg.dt + slack
+
+
+def assert_never_lethal(run: Run, trav: TraversabilityMap, cfg: DWAConfig) -> None:
+    """No visited pose (these maps' P does not depend on heading) below reject_below."""
+    x, y, yaw = (np.array([s[i] for s in run.states]) for i in range(3))
+    assert trav.lookup(x, y, yaw).min() >= cfg.reject_below
+
+
+# ---- the parts ----
+
+def test_default_config_is_valid_and_sized(cfg: DWAConfig):
+    assert cfg.samples >= 400 and cfg.steps == 30 and cfg.v_max == 0.45
+    assert cfg.goal_tolerance == 0.5
+    assert dwa_config(load_params(ROOT / "params.yaml")) == cfg  # composed into params.yaml
+
+
+@pytest.mark.parametrize(("key", "value", "problem"), [
+    ("v_max", 0.0, "must be positive"),
+    ("v_min", 0.1, "robot must be able to stop"),
+    ("horizon_s", 0.25, "whole number"),
+    ("v_samples", 1, "at least 2"),
+    ("speed_gain", -1.0, "must not be negative"),
+    ("traversability_reduce", "max", "must be one of"),
+    ("reject_below", 1.5, "probability"),
+])
+def test_out_of_range_values_are_named(cfg: DWAConfig, key, value, problem):
+    with pytest.raises(QuadtravError, match=rf"dwa\.{key}: .*{problem}"):
+        check(dataclasses.replace(cfg, **{key: value}))
+
+
+def test_every_key_is_required():
+    values = OmegaConf.load(ROOT / "conf/dwa/default.yaml")
+    del values["reject_below"]
+    with pytest.raises(QuadtravError, match=r"dwa.*reject_below"):
+        section(OmegaConf.create({"dwa": values}), "dwa", DWAConfig)
+
+
+def test_dynamic_window_intersects_limits_and_reach(cfg: DWAConfig):
+    dv, dw = cfg.a_max * cfg.dt, cfg.alpha_max * cfg.dt
+    assert dynamic_window(0.0, 0.0, cfg) == (0.0, dv, -dw, dw)
+    v_lo, v_hi, w_lo, w_hi = dynamic_window(cfg.v_max, cfg.w_max, cfg)
+    assert (v_lo, v_hi) == pytest.approx((cfg.v_max - dv, cfg.v_max))
+    assert (w_lo, w_hi) == pytest.approx((cfg.w_max - dw, cfg.w_max))
+    # far beyond the limits (a push): brake as hard as the accelerations allow
+    v_lo, v_hi, _, _ = dynamic_window(cfg.v_max + 1.0, 0.0, cfg)
+    assert v_lo == v_hi == pytest.approx(cfg.v_max + 1.0 - dv)
+
+
+def test_samples_cover_the_window_and_hold_zero(cfg: DWAConfig):
+    window = dynamic_window(0.02, 0.05, cfg)
+    V, W = velocity_samples(window, cfg)
+    assert len(V) == cfg.samples
+    assert V.min() == window[0] and V.max() == window[1]
+    assert W.min() == window[2] and W.max() == window[3]
+    assert (V == 0).any() and (W == 0).any()
+
+
+def test_rollout_is_the_exact_arc(cfg: DWAConfig):
+    v = np.array([0.4, 0.4, 0.0, -0.1])
+    w = np.array([0.0, 0.5, 0.8, -0.3])
+    X, Y, YAW = rollout(1.0, 2.0, 0.3, v, w, cfg)
+    assert X.shape == (4, cfg.steps)
+    t = cfg.horizon_s
+    assert (X[0, -1], Y[0, -1]) == pytest.approx((1 + 0.4 * t * math.cos(0.3),
+                                                 2 + 0.4 * t * math.sin(0.3)))
+    r = 0.4 / 0.5  # circle of radius v / w
+    assert X[1, -1] == pytest.approx(1 + r * (math.sin(0.3 + 0.5 * t) - math.sin(0.3)))
+    assert Y[1, -1] == pytest.approx(2 - r * (math.cos(0.3 + 0.5 * t) - math.cos(0.3)))
+    assert np.allclose(X[2], 1.0) and np.allclose(Y[2], 2.0)  # turning on the spot
+    assert YAW[:, -1] == pytest.approx(0.3 + w * t)
+    bench = load_bench()  # the step-by-step reference agrees at every pose
+    steps = np.array(bench.predict_trajectory(1.0, 2.0, 0.3, 0.4, 0.5, cfg))
+    assert np.allclose(steps, np.stack([X[1], Y[1], YAW[1]], axis=1), atol=1e-12)
+
+
+def test_grid_lookup_equals_the_map():
+    rng = np.random.default_rng(3)
+    for headings, nx, ny in ((32, 41, 41), (12, 9, 5)):
+        coords_x, coords_y = 0.3 + 0.2 * np.arange(nx), -1.0 + 0.25 * np.arange(ny)
+        trav_map = TraversabilityMap(rng.random((headings, ny, nx)), coords_x, coords_y,
+                                     headings_of(headings))
+        x = rng.uniform(coords_x[0] - 1, coords_x[-1] + 1, 5000)
+        y = rng.uniform(coords_y[0] - 1, coords_y[-1] + 1, 5000)
+        yaw = rng.uniform(-20, 20, 5000)
+        x[:4], y[:4] = coords_x[[0, -1, 0, -1]], coords_y[[0, 0, -1, -1]]  # the corners
+        yaw[4:8] = [np.nan, np.inf, 1e9, -2 * np.pi]
+        x[8] = np.nan
+        grid = GridLookup.of(trav_map)
+        assert np.allclose(grid.lookup(x, y, yaw), trav_map.lookup(x, y, yaw), atol=1e-6)
+        assert grid.lookup(x.reshape(50, 100), y.reshape(50, 100), 0.0).shape == (50, 100)
+    assert prepare(None) is None
+
+
+def test_vectorised_plan_chooses_what_the_plain_loop_does(cfg: DWAConfig):
+    bench = load_bench()
+    trav_map = bench.synthetic_map(seed=1)
+    scenes = [((5.0, 5.0, 0.4, 0.3, 0.1), (9.0, 8.0)), ((2.0, 7.0, -2.0, 0.0, 0.0), (8.0, 2.0)),
+              ((6.0, 3.0, 2.5, 0.45, -0.5), (5.5, 3.8))]  # the last ends early at the goal
+    reduce_min = dataclasses.replace(cfg, traversability_reduce="min", v_min=-0.1)
+    for scene_cfg in (cfg, reduce_min):
+        for state, goal in scenes:
+            for trav in (None, trav_map):
+                chosen = plan(state, goal, scene_cfg, trav)
+                reference = bench.plan_loop(state, goal, scene_cfg, trav)
+                assert reference is not None and chosen.admissible
+                assert (chosen.v, chosen.w) == reference[:2]
+                assert chosen.cost == pytest.approx(reference[2], abs=1e-9)
+                assert plan(state, goal, scene_cfg, prepare(trav)).cost == pytest.approx(
+                    chosen.cost, abs=1e-6)
+
+
+def test_no_admissible_sample_brakes_and_turns_toward_the_goal(cfg: DWAConfig):
+    wall = grid_map(lambda x, y: (x > 4.4) & (x < 5.6))
+    state = (4.15, 5.0, 0.0, 0.45, 0.0)  # moving fast, the wall just ahead
+    step = plan(state, (8.0, 7.0), cfg, wall)
+    assert not step.admissible and step.cost == math.inf
+    assert step.v == pytest.approx(0.45 - cfg.a_max * cfg.dt)  # braking as hard as it can
+    assert step.w == pytest.approx(cfg.alpha_max * cfg.dt)  # goal on the left
+
+
+def test_at_the_goal_it_brakes_to_a_stop(cfg: DWAConfig):
+    step = plan((5.0, 5.0, 0.0, 0.3, 0.05), (5.2, 5.1), cfg, FLAT)
+    assert step.reached and step.v == pytest.approx(0.25) and step.w == 0.0
+    still = plan((5.0, 5.0, 0.0, 0.0, 0.0), (5.2, 5.1), cfg, FLAT)
+    assert (still.v, still.w, still.reached) == (0.0, 0.0, True)
+
+
+# ---- closed loop ----
+
+def test_reaches_a_goal_on_flat_ground(cfg: DWAConfig):
+    goal = (8.5, 7.0)
+    run = drive((1.0, 1.5, 0.0), goal, cfg, FLAT, seconds=40.0)
+    assert distance(run.final, goal) <= cfg.goal_tolerance
+    assert run.plans[-1].reached and run.final[3:] == (0.0, 0.0)
+    assert len(run.plans) * cfg.dt < 1.5 * distance(run.states[0], goal) / cfg.v_max + 5
+    assert_within_limits(run, cfg)
+    assert max(s[3] for s in run.states) == pytest.approx(cfg.v_max)
+
+
+OBSTACLES = {  # each across the straight line from (1.5, 5) to (8.5, 5), P = 0 inside
+    "wall": (lambda x, y: (np.abs(x - 5.0) < 0.3) & (y > 3.0),  # its end 2 m off the line
+             lambda ys: ys.min() < 3.0),
+    "gap": (lambda x, y: (np.abs(x - 5.0) < 0.3) & (np.abs(y - 6.0) > 0.6),  # 1.2 m wide
+            lambda ys: ys.max() > 5.4),
+    "pit": (lambda x, y: np.hypot(x - 5.0, y - 5.2) < 1.2,  # 2.4 m across
+            lambda ys: ys.min() < 4.0),
+}
+
+
+@pytest.mark.parametrize("name", sorted(OBSTACLES))
+def test_goes_around_an_obstacle(cfg: DWAConfig, name: str):
+    blocked, went_around = OBSTACLES[name]
+    trav = grid_map(blocked)
+    goal = (8.5, 5.0)
+    run = drive((1.5, 5.0, 0.0), goal, cfg, trav, seconds=40.0)
+    assert distance(run.final, goal) <= cfg.goal_tolerance, run.final
+    assert went_around(np.array([s[1] for s in run.states]))
+    assert_never_lethal(run, trav, cfg)
+    assert_within_limits(run, cfg)
+    assert all(step.admissible for step in run.plans)
+
+
+def test_stops_rather_than_enter_a_lethal_region(cfg: DWAConfig):
+    wall = grid_map(lambda x, y: np.abs(x - 5.0) < 0.3)  # across the whole map
+    goal = (8.5, 5.0)
+    run = drive((1.5, 5.0, 0.0), goal, cfg, wall, seconds=30.0)
+    assert_never_lethal(run, wall, cfg)
+    assert_within_limits(run, cfg)
+    assert max(s[0] for s in run.states) < 4.7
+    assert distance(run.final, goal) > 3.0
+    assert run.final[3] == 0.0  # it has come to a halt (at the map's edge, along the wall)
+
+
+def test_turns_toward_a_goal_behind_it(cfg: DWAConfig):
+    goal = (2.0, 5.6)  # behind, a little to the left: turn counter-clockwise
+    run = drive((6.0, 5.0, 0.0), goal, cfg, FLAT, seconds=30.0)
+    assert all(step.w > 0 for step in run.plans[:10])
+    assert distance(run.final, goal) <= cfg.goal_tolerance
+    assert_within_limits(run, cfg)
+
+
+def test_limits_hold_with_reversing_allowed(cfg: DWAConfig):
+    reversing = dataclasses.replace(cfg, v_min=-0.1)
+    pit = grid_map(lambda x, y: np.hypot(x - 4.0, y - 4.0) < 1.0)
+    run = drive((5.0, 5.0, 0.8), (2.0, 2.5), reversing, pit, seconds=30.0)
+    assert_within_limits(run, reversing)
+    assert_never_lethal(run, pit, reversing)
