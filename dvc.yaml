@@ -191,3 +191,26 @@ stages:
     plots:
       - reports/comparison.png:
           cache: false
+  navigate:
+    cmd: python -m quadtrav.navigate
+    deps:
+      - data/terrains
+      - data/maps
+      - src/quadtrav/navigate
+      - src/quadtrav/robot
+      - src/quadtrav/evaluate/maps.py
+      - src/quadtrav/rollouts/trials.py
+    params:
+      - navigate
+      - dwa
+      - robot
+      - rollouts.end
+    metrics:
+      - reports/navigation.json:
+          cache: false
+    outs:
+      - reports/navigation.md:
+          cache: false
+    plots:
+      - reports/navigation:
+          cache: false

@@ -198,3 +198,14 @@ evaluate:
 dwa: {v_min: 0.0, v_max: 0.45, w_max: 0.8, a_max: 0.5, alpha_max: 1.6, dt: 0.1, horizon_s: 3.0,
   v_samples: 20, w_samples: 20, heading_gain: 0.2, progress_gain: 1.0, speed_gain: 1.0,
   traversability_gain: 1.0, traversability_reduce: mean, reject_below: 0.5, goal_tolerance: 0.5}
+navigate:
+  terrain_set: test
+  sources: [none, geometric, baseline, improved]
+  episodes_per_terrain: 2
+  seed: 0
+  timeout_s: 60.0
+  stuck_window_s: 15.0
+  stuck_progress_m: 0.25
+  workers: 0
+  episodes: {cell_m: 0.25, footprint_m: 0.8, max_slope_deg: 25.0, max_step_m: 0.2,
+    edge_margin_m: 1.0, min_distance_m: 4.0, max_distance_m: 7.0, candidates: 400}

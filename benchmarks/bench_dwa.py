@@ -9,8 +9,9 @@ random smooth P(traversable) with a few lethal pits, no trained model needed), t
 moving at 0.3 m/s in the middle toward a goal 5 m away, conf/dwa/default.yaml's planner
 (20 x 20 = 400 samples, 3 s horizon at dt 0.1 s: 12,000 poses). Both are timed in this
 process, interleaved; printed: the median time per step of each, the vectorised step with
-the map as it is and with ``prepare(map)`` (its precomputed GridLookup), and the ratios
-loop / vectorised. Both must choose the same (v, w); the script checks that.
+``TraversabilityMap.lookup`` and with :class:`GatherLookup` (the map's former lookup: plain
+fancy indexing of the eight neighbours, the same values), and the ratios loop /
+vectorised. All must choose the same (v, w); the script checks that.
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ from omegaconf import OmegaConf
 
 from quadtrav.config import section
 from quadtrav.evaluate.maps import TraversabilityMap, headings_of
-from quadtrav.navigate.config import DWAConfig, check
-from quadtrav.navigate.dwa import CostSource, State, dynamic_window, plan, prepare, window_axes
+from quadtrav.navigate.dwa import CostSource, State, dynamic_window, plan, window_axes
+from quadtrav.navigate.dwa_config import DWAConfig, check
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -59,6 +60,52 @@ def synthetic_map(seed: int = 0, cells: int = 41, resolution: float = 0.25,
         radius = rng.uniform(0.5, 1.0)
         prob[:, np.hypot(gx - cx, gy - cy) < radius] = 0.0
     return TraversabilityMap(np.clip(prob, 0.0, 1.0), coords, coords, yaw, "synthetic")
+
+
+class GatherLookup:
+    """The same values as ``TraversabilityMap.lookup`` (bilinear in x, y, linear and
+    periodic in heading, 0 outside the grid), computed the plain way: fancy indexing of
+    ``prob`` at the eight neighbours of every pose. The reference for the map's lookup."""
+
+    def __init__(self, trav_map: TraversabilityMap):
+        self.map = trav_map
+
+    def lookup(self, x, y, yaw) -> np.ndarray:
+        m = self.map
+        x, y, yaw = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64),
+                                        np.asarray(yaw, np.float64))
+        ix, tx, inside_x = _axis(m.x, x)
+        iy, ty, inside_y = _axis(m.y, y)
+        inside = inside_x & inside_y & np.isfinite(yaw)
+        k = m.headings
+        fk = np.mod(np.nan_to_num(yaw, nan=0.0, posinf=0.0, neginf=0.0), 2 * np.pi) \
+            / (2 * np.pi) * k
+        k0 = np.floor(fk).astype(np.int64)
+        tk = fk - k0
+        k0 %= k
+        k1 = (k0 + 1) % k
+        ix1 = np.minimum(ix + 1, len(m.x) - 1)
+        iy1 = np.minimum(iy + 1, len(m.y) - 1)
+
+        def bilinear(heading: np.ndarray) -> np.ndarray:
+            p = m.prob
+            return ((1 - ty) * ((1 - tx) * p[heading, iy, ix] + tx * p[heading, iy, ix1])
+                    + ty * ((1 - tx) * p[heading, iy1, ix] + tx * p[heading, iy1, ix1]))
+
+        value = (1 - tk) * bilinear(k0) + tk * bilinear(k1)
+        return np.where(inside, value, 0.0).astype(np.float32)
+
+
+def _axis(coords: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each value's lower cell index along an equally spaced axis, its fraction towards the
+    next cell, and whether it lies within the first..last coordinate."""
+    n = len(coords)
+    step = (coords[-1] - coords[0]) / (n - 1) if n > 1 else 1.0
+    f = (values - coords[0]) / step
+    inside = (f >= -1e-9) & (f <= n - 1 + 1e-9)
+    f = np.clip(np.nan_to_num(f, nan=0.0), 0.0, n - 1.0)
+    i = np.minimum(f.astype(np.int64), max(n - 2, 0))
+    return i, f - i, inside
 
 
 # ---- the plain reference: one trajectory at a time, one pose at a time ----
@@ -158,17 +205,19 @@ def main() -> None:
     args = parser.parse_args()
     cfg = load_config()
     trav_map = synthetic_map()
-    grid = prepare(trav_map)
+    gather = GatherLookup(trav_map)
     state, goal = (5.0, 5.0, 0.4, 0.3, 0.1), (9.0, 8.0)
     chosen = plan(state, goal, cfg, trav_map)
     reference = plan_loop(state, goal, cfg, trav_map)
     assert reference is not None and chosen.admissible
     assert (chosen.v, chosen.w) == reference[:2], (chosen, reference)
+    gathered = plan(state, goal, cfg, gather)
+    assert (gathered.v, gathered.w) == reference[:2], (gathered, reference)
     vectorised, prepared, loop = [], [], []
     for _ in range(3):  # interleaved, so a busy spell of the machine hits all of them
         vectorised.append(median_seconds(lambda: plan(state, goal, cfg, trav_map),
                                          args.repeats))
-        prepared.append(median_seconds(lambda: plan(state, goal, cfg, grid), args.repeats))
+        prepared.append(median_seconds(lambda: plan(state, goal, cfg, gather), args.repeats))
         loop.append(median_seconds(lambda: plan_loop(state, goal, cfg, trav_map),
                                    args.loop_repeats))
     vec, pre, ref = min(vectorised), min(prepared), min(loop)
@@ -178,7 +227,7 @@ def main() -> None:
           f"m/s, w = {chosen.w:.3f} rad/s (loop agrees); best of 3 medians:")
     print(f"  vectorised, TraversabilityMap.lookup  {vec * 1e3:7.2f} ms   "
           f"loop / vectorised {ref / vec:6.1f}")
-    print(f"  vectorised, prepare(map) GridLookup   {pre * 1e3:7.2f} ms   "
+    print(f"  vectorised, GatherLookup (former)     {pre * 1e3:7.2f} ms   "
           f"loop / vectorised {ref / pre:6.1f}")
     print(f"  plain per-trajectory loop             {ref * 1e3:7.2f} ms")
 

@@ -16,4 +16,5 @@ defaults:
   - ablation: default
   - evaluate: default
   - dwa: default
+  - navigate: default
   - _self_

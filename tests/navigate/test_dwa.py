@@ -16,16 +16,14 @@ from omegaconf import OmegaConf
 from quadtrav.config import load_params, section
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.maps import TraversabilityMap, headings_of
-from quadtrav.navigate.config import DWAConfig, check, dwa_config
 from quadtrav.navigate.dwa import (
-    GridLookup,
     Plan,
     dynamic_window,
     plan,
-    prepare,
     rollout,
     velocity_samples,
 )
+from quadtrav.navigate.dwa_config import DWAConfig, check, dwa_config
 from tests.conftest import ROOT
 
 CELLS, RESOLUTION, HEADINGS = 41, 0.25, 32  # 10 x 10 m
@@ -72,11 +70,10 @@ def drive(start: tuple[float, float, float], goal: tuple[float, float], cfg: DWA
           trav: TraversabilityMap | None, seconds: float) -> Run:
     """Plan, hold the command for dt as a perfect unicycle (exact arc), repeat; stop once
     the planner reports the goal reached and the robot stands still."""
-    source = prepare(trav)
     state = (*start, 0.0, 0.0)
     run = Run([state], [])
     for _ in range(int(round(seconds / cfg.dt))):
-        step = plan(state, goal, cfg, source)
+        step = plan(state, goal, cfg, trav)
         run.plans.append(step)
         x, y, yaw = (float(value[0, 0]) for value in rollout(*state[:3], step.v, step.w, cfg))
         state = (x, y, yaw, step.v, step.w)
@@ -173,7 +170,9 @@ def test_rollout_is_the_exact_arc(cfg: DWAConfig):
     assert np.allclose(steps, np.stack([X[1], Y[1], YAW[1]], axis=1), atol=1e-12)
 
 
-def test_grid_lookup_equals_the_map():
+def test_map_lookup_equals_the_plain_gather():
+    """TraversabilityMap.lookup (flat takes) against the plain fancy-indexing reference."""
+    gather_lookup = load_bench().GatherLookup
     rng = np.random.default_rng(3)
     for headings, nx, ny in ((32, 41, 41), (12, 9, 5)):
         coords_x, coords_y = 0.3 + 0.2 * np.arange(nx), -1.0 + 0.25 * np.arange(ny)
@@ -185,10 +184,12 @@ def test_grid_lookup_equals_the_map():
         x[:4], y[:4] = coords_x[[0, -1, 0, -1]], coords_y[[0, 0, -1, -1]]  # the corners
         yaw[4:8] = [np.nan, np.inf, 1e9, -2 * np.pi]
         x[8] = np.nan
-        grid = GridLookup.of(trav_map)
-        assert np.allclose(grid.lookup(x, y, yaw), trav_map.lookup(x, y, yaw), atol=1e-6)
-        assert grid.lookup(x.reshape(50, 100), y.reshape(50, 100), 0.0).shape == (50, 100)
-    assert prepare(None) is None
+        reference = gather_lookup(trav_map)
+        assert np.allclose(trav_map.lookup(x, y, yaw), reference.lookup(x, y, yaw), atol=1e-6)
+        shaped = trav_map.lookup(x.reshape(50, 100), y.reshape(50, 100), 0.0)
+        assert shaped.shape == (50, 100) and shaped.dtype == np.float32
+        trav_map.prob = 1.0 - trav_map.prob  # a new array: the lookup follows it
+        assert np.allclose(trav_map.lookup(x, y, yaw), reference.lookup(x, y, yaw), atol=1e-6)
 
 
 def test_vectorised_plan_chooses_what_the_plain_loop_does(cfg: DWAConfig):
@@ -205,8 +206,9 @@ def test_vectorised_plan_chooses_what_the_plain_loop_does(cfg: DWAConfig):
                 assert reference is not None and chosen.admissible
                 assert (chosen.v, chosen.w) == reference[:2]
                 assert chosen.cost == pytest.approx(reference[2], abs=1e-9)
-                assert plan(state, goal, scene_cfg, prepare(trav)).cost == pytest.approx(
-                    chosen.cost, abs=1e-6)
+                if trav is not None:  # the plain gather lookup: the same choice
+                    gathered = plan(state, goal, scene_cfg, bench.GatherLookup(trav))
+                    assert gathered.cost == pytest.approx(chosen.cost, abs=1e-6)
 
 
 def test_no_admissible_sample_brakes_and_turns_toward_the_goal(cfg: DWAConfig):

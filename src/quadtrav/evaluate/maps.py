@@ -40,6 +40,10 @@ TRAVERSABLE = 0.5
 _ARRAYS = ("prob", "x", "y", "yaw")
 _EDGE = 1e-9
 """Tolerance (in cells) for a queried point on the map's border to count as inside."""
+_FAST_YAW = 1e6
+"""|yaw| (rad) up to which a lookup finds headings without wrapping first."""
+LOOKUP_BLOCK = 4096
+"""Poses :meth:`TraversabilityMap.lookup` computes at a time."""
 
 
 @dataclass
@@ -82,29 +86,32 @@ class TraversabilityMap:
                yaw: np.ndarray | float) -> np.ndarray:
         """float32 P(traversable) at world poses (x, y in metres, yaw in radians; arrays
         broadcast together): bilinear in x and y, linear in heading and periodic over
-        2 pi. Poses outside the grid of cells are 0 (not traversable)."""
+        2 pi. Poses outside the grid of cells (or not finite) are 0 (not traversable).
+
+        Fast for a planner's many poses: the probabilities are kept as one flat float64
+        array with heading 0 repeated after the last (built on the first lookup, and again
+        whenever ``prob`` is replaced; (K + 1) ny nx 8 bytes, 0.45 MB for 41 x 41 cells x 32
+        headings), so each of a pose's eight neighbours is one ``take`` at a fixed offset;
+        poses are computed ``LOOKUP_BLOCK`` at a time, so the temporaries stay in cache.
+        Changing ``prob`` in place after a lookup is not seen: assign a new array."""
         x, y, yaw = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64),
                                         np.asarray(yaw, np.float64))
-        ix, tx, inside_x = _axis(self.x, x)
-        iy, ty, inside_y = _axis(self.y, y)
-        inside = inside_x & inside_y & np.isfinite(yaw)
-        k = self.headings
-        fk = np.mod(np.nan_to_num(yaw, nan=0.0, posinf=0.0, neginf=0.0), 2 * np.pi) \
-            / (2 * np.pi) * k
-        k0 = np.floor(fk).astype(np.int64)
-        tk = fk - k0
-        k0 %= k
-        k1 = (k0 + 1) % k
-        ix1 = np.minimum(ix + 1, len(self.x) - 1)
-        iy1 = np.minimum(iy + 1, len(self.y) - 1)
+        grid = self._grid()
+        out = np.empty(x.shape, np.float32)
+        flat_out = out.reshape(-1)
+        x, y, yaw = x.reshape(-1), y.reshape(-1), yaw.reshape(-1)
+        for start in range(0, len(flat_out), LOOKUP_BLOCK):
+            part = slice(start, start + LOOKUP_BLOCK)
+            flat_out[part] = grid.values(x[part], y[part], yaw[part])
+        return out
 
-        def bilinear(heading: np.ndarray) -> np.ndarray:
-            p = self.prob
-            return ((1 - ty) * ((1 - tx) * p[heading, iy, ix] + tx * p[heading, iy, ix1])
-                    + ty * ((1 - tx) * p[heading, iy1, ix] + tx * p[heading, iy1, ix1]))
-
-        value = (1 - tk) * bilinear(k0) + tk * bilinear(k1)
-        return np.where(inside, value, 0.0).astype(np.float32)
+    def _grid(self) -> _Grid:
+        """The lookup's precomputed layout of ``prob`` (rebuilt when ``prob`` is replaced)."""
+        grid = self.__dict__.get("_grid_cache")
+        if grid is None or grid.source is not self.prob:
+            grid = _Grid(self.prob, self.x, self.y)
+            self.__dict__["_grid_cache"] = grid
+        return grid
 
     def to_bytes(self) -> bytes:
         """Serialise deterministically: the same map always gives the same bytes."""
@@ -128,15 +135,79 @@ class TraversabilityMap:
             raise QuadtravError(path, f"not a traversability map ({exc})") from exc
 
 
-def _axis(coords: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For equally spaced ``coords``: each value's lower cell index, its fraction towards
-    the next cell, and whether it lies within the first..last coordinate."""
+class _Grid:
+    """:meth:`TraversabilityMap.lookup`'s layout: ``prob`` (K, ny, nx) as one flat float64
+    array with heading 0 repeated after the last, and eight views of it shifted by the
+    offsets of a pose's eight neighbours (x + 1, y + 1, heading + 1 and their sums)."""
+
+    def __init__(self, prob: np.ndarray, x: np.ndarray, y: np.ndarray):
+        self.source = prob
+        self.headings, self.ny, self.nx = prob.shape
+        flat = np.concatenate([prob, prob[:1]]).astype(np.float64).ravel()
+        self.x0, self.x_step = _origin_step(x)
+        self.y0, self.y_step = _origin_step(y)
+        dx, dy, dk = int(self.nx > 1), self.nx * int(self.ny > 1), self.ny * self.nx
+        self.power_of_two = self.headings & (self.headings - 1) == 0  # k % K as k & (K - 1)
+        offsets = (0, dx, dy, dx + dy, dk, dk + dx, dk + dy, dk + dx + dy)
+        self.shifted = [flat[offset:] for offset in offsets]
+
+    def values(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """float64 values at 1-D poses."""
+        ix, tx, inside = _cell(x, self.x0, self.x_step, self.nx)
+        iy, ty, inside_y = _cell(y, self.y0, self.y_step, self.ny)
+        inside &= inside_y
+        if not (np.abs(yaw) <= _FAST_YAW).all():  # huge or not finite: wrap first
+            inside &= np.isfinite(yaw)
+            yaw = np.mod(np.where(np.isfinite(yaw), yaw, 0.0), 2 * np.pi)
+        fk = yaw * (self.headings / (2 * np.pi))
+        k = np.floor(fk)
+        tk = fk - k
+        k = k.astype(np.int64)
+        k = k & (self.headings - 1) if self.power_of_two else k % self.headings
+        k *= self.ny
+        k += iy
+        k *= self.nx
+        k += ix  # the flat index of the pose's lower corner (heading k, cell iy, ix)
+        p = [shifted.take(k) for shifted in self.shifted]
+        near = _bilinear(p[0], p[1], p[2], p[3], tx, ty)
+        far = _bilinear(p[4], p[5], p[6], p[7], tx, ty)
+        far -= near
+        far *= tk
+        far += near
+        far *= inside
+        return far
+
+
+def _origin_step(coords: np.ndarray) -> tuple[float, float]:
+    """An equally spaced axis's first coordinate and spacing (1 for a single cell)."""
     n = len(coords)
-    step = (coords[-1] - coords[0]) / (n - 1) if n > 1 else 1.0
-    f = (values - coords[0]) / step
-    inside = (f >= -_EDGE) & (f <= n - 1 + _EDGE)
-    f = np.clip(np.nan_to_num(f, nan=0.0), 0.0, n - 1.0)
-    i = np.minimum(f.astype(np.int64), max(n - 2, 0))
+    step = float((coords[-1] - coords[0]) / (n - 1)) if n > 1 else 1.0
+    return float(coords[0]), step
+
+
+def _bilinear(p00: np.ndarray, p01: np.ndarray, p10: np.ndarray, p11: np.ndarray,
+              tx: np.ndarray, ty: np.ndarray) -> np.ndarray:
+    """Interpolate corners p<y><x> at fractions tx, ty (overwrites p00 and p10)."""
+    p01 -= p00
+    p01 *= tx
+    p00 += p01  # lerp at y0
+    p11 -= p10
+    p11 *= tx
+    p10 += p11  # lerp at y1
+    p10 -= p00
+    p10 *= ty
+    p00 += p10
+    return p00
+
+
+def _cell(values: np.ndarray, origin: float, step: float,
+          count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each value's lower cell index along an axis, its fraction toward the next cell, and
+    whether it lies on the grid, within first..last coordinate (NaN does not; cell 0)."""
+    f = (values - origin) / step
+    inside = (f >= -_EDGE) & (f <= count - 1 + _EDGE)
+    f = np.fmin(np.fmax(f, 0.0), count - 1.0)  # fmax turns NaN into 0
+    i = np.minimum(f.astype(np.int64), max(count - 2, 0))
     return i, f - i, inside
 
 

@@ -1,10 +1,8 @@
-"""The config of the DWA local planner: the ``dwa`` section (``conf/dwa/default.yaml``).
-
-Every field is required, so the YAML file is the single source of truth. :func:`dwa_config`
-validates the section with :func:`quadtrav.config.section` (mistyped or missing keys, wrong
-types) and then checks the ranges, each fault one :class:`QuadtravError` naming the key,
-e.g. ``params.yaml: dwa.v_max: must be positive``.
-"""
+"""The config of the ``navigate`` stage: the ``navigate`` section
+(``conf/navigate/default.yaml``). Every field is required, so the YAML file is the single
+source of truth; :func:`navigate_config` validates the section (keys and types through
+:func:`quadtrav.config.section`, then ranges), each fault one :class:`QuadtravError` naming
+the key."""
 
 from __future__ import annotations
 
@@ -16,94 +14,89 @@ from omegaconf import DictConfig
 from quadtrav.config import section
 from quadtrav.errors import QuadtravError
 
-REDUCTIONS = ("mean", "min")
-"""How P(traversable) along a trajectory becomes one number."""
-
-_STEP_TOLERANCE = 1e-6
-"""horizon_s / dt may be off an integer by this much (decimal rounding of the YAML)."""
+NONE = "none"
+"""The cost source that is no map: the planner sees the goal alone."""
 
 
 @dataclass
-class DWAConfig:
-    """Dynamic Window Approach settings. Units: m, s, rad; v forward speed, w yaw rate
-    (counter-clockwise positive)."""
+class EpisodeConfig:
+    """How start-goal pairs are drawn from a heightmap's geometry (:mod:`.episodes`)."""
 
-    v_min: float
-    """m/s, slowest forward speed (0, or slightly negative to allow reversing)."""
-    v_max: float
-    """m/s, fastest forward speed."""
-    w_max: float
-    """rad/s, fastest yaw rate either way."""
-    a_max: float
-    """m/s^2, linear acceleration limit (both speeding up and braking)."""
-    alpha_max: float
-    """rad/s^2, angular acceleration limit."""
-    dt: float
-    """s, control period: how long each command is held."""
-    horizon_s: float
-    """s, rollout length, a whole number of dt."""
-    v_samples: int
-    """Samples of v across the dynamic window."""
-    w_samples: int
-    """Samples of w across the dynamic window."""
-    heading_gain: float
-    """Weight of |bearing to goal - heading| / pi at the trajectory's end."""
-    progress_gain: float
-    """Weight of the change of distance to goal over the trajectory (normalised)."""
-    speed_gain: float
-    """Weight of (v_max - v) / (v_max - v_min)."""
-    traversability_gain: float
-    """Weight of 1 - P(traversable) reduced along the trajectory."""
-    traversability_reduce: str
-    """``mean`` or ``min``: the reduction of P(traversable) along a trajectory."""
-    reject_below: float
-    """A trajectory walking through a pose with P(traversable) below this is inadmissible."""
-    goal_tolerance: float
-    """m, the goal is reached within this distance."""
-
-    @property
-    def steps(self) -> int:
-        """Rollout steps: horizon_s / dt."""
-        return int(round(self.horizon_s / self.dt))
-
-    @property
-    def samples(self) -> int:
-        """(v, w) pairs evaluated per planning step."""
-        return self.v_samples * self.w_samples
+    cell_m: float
+    """Occupancy grid spacing, metres."""
+    footprint_m: float
+    """A cell is judged on the square patch of this side (metres) centred on it."""
+    max_slope_deg: float
+    """Free: the patch's plane is no steeper than this (degrees)."""
+    max_step_m: float
+    """Free: no local step (residual height range in a 3 x 3 window) above this (m)."""
+    edge_margin_m: float
+    """Cells nearer the map's edge than this (m) are not free."""
+    min_distance_m: float
+    """Shortest straight-line start-goal distance, metres."""
+    max_distance_m: float
+    """Longest straight-line start-goal distance, metres."""
+    candidates: int
+    """Pairs drawn per terrain; those whose straight line crosses a non-free cell first."""
 
 
-def dwa_config(cfg: DictConfig, where: str | Path = "params.yaml") -> DWAConfig:
-    """Validate the ``dwa`` section of a composed config (types, then ranges)."""
-    dwa = section(cfg, "dwa", DWAConfig, where)
-    check(dwa, where)
-    return dwa
+@dataclass
+class NavigateConfig:
+    """Closed-loop navigation runs."""
+
+    terrain_set: str
+    """Terrains of ``data/terrains/<terrain_set>/`` (the maps stage's test set)."""
+    sources: list[str]
+    """Cost sources: ``none`` (the goal alone) or a classifier of ``data/maps/<name>/``."""
+    episodes_per_terrain: int
+    """Start-goal pairs per terrain, the same for every source."""
+    seed: int
+    """Episode seed, combined with each terrain's own seed."""
+    timeout_s: float
+    """An episode not at the goal by then ends as a timeout (simulated seconds)."""
+    stuck_window_s: float
+    """Stuck: the distance to the goal has not dropped by ``stuck_progress_m`` over the
+    last ``stuck_window_s`` seconds."""
+    stuck_progress_m: float
+    """See ``stuck_window_s``."""
+    workers: int
+    """Processes (one terrain each at a time); 0: one per available core."""
+    episodes: EpisodeConfig
+    """How the start-goal pairs are drawn."""
 
 
-def check(dwa: DWAConfig, where: str | Path = "params.yaml") -> None:
+def navigate_config(cfg: DictConfig, where: str | Path = "params.yaml") -> NavigateConfig:
+    """Validate the ``navigate`` section of a composed config (types, then ranges)."""
+    nav = section(cfg, "navigate", NavigateConfig, where)
+    check(nav, where)
+    return nav
+
+
+def check(nav: NavigateConfig, where: str | Path = "params.yaml") -> None:
     """Raise one :class:`QuadtravError` for the first value out of range."""
     def bad(name: str, problem: str) -> QuadtravError:
-        return QuadtravError(f"{where}: dwa.{name}", problem)
+        return QuadtravError(f"{where}: navigate.{name}", problem)
 
-    for name in ("v_max", "w_max", "a_max", "alpha_max", "dt", "horizon_s", "goal_tolerance"):
-        if not getattr(dwa, name) > 0:
-            raise bad(name, f"must be positive, got {getattr(dwa, name)}")
-    if not -dwa.v_max <= dwa.v_min <= 0:
-        raise bad("v_min", f"must be in [-v_max, 0] (the robot must be able to stop), "
-                           f"got {dwa.v_min}")
-    steps = dwa.horizon_s / dwa.dt
-    if steps < 1 - _STEP_TOLERANCE or abs(steps - round(steps)) > _STEP_TOLERANCE * steps:
-        raise bad("horizon_s", f"must be a whole number (>= 1) of dt = {dwa.dt} s, "
-                               f"got {dwa.horizon_s}")
-    for name in ("v_samples", "w_samples"):
-        if getattr(dwa, name) < 2:
-            raise bad(name, "must be at least 2 (the window's two edges)")
-    gains = ("heading_gain", "progress_gain", "speed_gain", "traversability_gain")
-    for name in gains:
-        if getattr(dwa, name) < 0:
-            raise bad(name, "must not be negative")
-    if not any(getattr(dwa, name) > 0 for name in gains):
-        raise bad("heading_gain", "at least one gain must be positive")
-    if dwa.traversability_reduce not in REDUCTIONS:
-        raise bad("traversability_reduce", f"must be one of {', '.join(REDUCTIONS)}")
-    if not 0.0 <= dwa.reject_below <= 1.0:
-        raise bad("reject_below", f"must be a probability in [0, 1], got {dwa.reject_below}")
+    if not nav.sources:
+        raise bad("sources", "must name at least one cost source")
+    if len(set(nav.sources)) != len(nav.sources):
+        raise bad("sources", "must not repeat a source")
+    if nav.episodes_per_terrain < 1:
+        raise bad("episodes_per_terrain", "must be at least 1")
+    for name in ("timeout_s", "stuck_window_s"):
+        if not getattr(nav, name) > 0:
+            raise bad(name, f"must be positive, got {getattr(nav, name)}")
+    if nav.stuck_progress_m < 0:
+        raise bad("stuck_progress_m", "must not be negative")
+    if nav.workers < 0:
+        raise bad("workers", "must not be negative (0: one per core)")
+    ep = nav.episodes
+    for name in ("cell_m", "footprint_m", "max_slope_deg", "max_step_m", "min_distance_m"):
+        if not getattr(ep, name) > 0:
+            raise bad(f"episodes.{name}", f"must be positive, got {getattr(ep, name)}")
+    if ep.edge_margin_m < 0:
+        raise bad("episodes.edge_margin_m", "must not be negative")
+    if ep.max_distance_m < ep.min_distance_m:
+        raise bad("episodes.max_distance_m", "must not be below min_distance_m")
+    if ep.candidates < 1:
+        raise bad("episodes.candidates", "must be at least 1")

@@ -34,9 +34,9 @@ One planning step (:func:`plan`):
    ``goal_tolerance`` of the goal it brakes to (0, 0).
 
 The traversability comes from any :class:`CostSource`, e.g. a
-:class:`quadtrav.evaluate.maps.TraversabilityMap`; :func:`prepare` turns such a map into a
-:class:`GridLookup` with the same values, precomputed for speed (a step of 400 samples x 30
-poses then takes well under 2 ms on 2 CPU cores).
+:class:`quadtrav.evaluate.maps.TraversabilityMap`, whose ``lookup`` is built for the
+planner's many poses (a step of 400 samples x 30 poses takes well under 2 ms on 2 CPU
+cores).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from typing import Protocol
 
 import numpy as np
 
-from quadtrav.navigate.config import DWAConfig
+from quadtrav.navigate.dwa_config import DWAConfig
 
 State = tuple[float, float, float, float, float]
 """(x, y, yaw, v, w): the current pose (m, m, rad) and velocity (m/s, rad/s)."""
@@ -58,15 +58,11 @@ Window = tuple[float, float, float, float]
 TERMS = ("heading", "progress", "speed", "traversability")
 """The cost terms, each in [0, 1], weighted by ``<term>_gain``."""
 
-_EDGE = 1e-9
-"""Tolerance (in cells) for a point on a map's border to count as inside, as the map's."""
-_FAST_YAW = 1e6
-"""|yaw| (rad) up to which :class:`GridLookup` finds headings without wrapping first."""
 
 
 class CostSource(Protocol):
     """What the planner asks about the terrain, e.g. a
-    :class:`quadtrav.evaluate.maps.TraversabilityMap` or a :class:`GridLookup`."""
+    :class:`quadtrav.evaluate.maps.TraversabilityMap`."""
 
     def lookup(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """P(traversable) in [0, 1] at poses (arrays of one shape; m, m, rad)."""
@@ -243,9 +239,7 @@ def _traversability(X: np.ndarray, Y: np.ndarray, YAW: np.ndarray, V: np.ndarray
 
 def plan(state: State, goal: Goal, cfg: DWAConfig, trav: CostSource | None = None) -> Plan:
     """One DWA step from ``state`` = (x, y, yaw, v, w) toward ``goal`` = (x, y) over the
-    traversability ``trav`` (None: the goal alone), as the module's docstring describes.
-    Planning repeatedly on one TraversabilityMap, pass ``prepare(map)`` instead of the
-    map: the same values, in about half the time."""
+    traversability ``trav`` (None: the goal alone), as the module's docstring describes."""
     x, y, yaw, v, w = (float(value) for value in state)
     yaw = float(wrap(yaw))
     window = dynamic_window(v, w, cfg)
@@ -280,118 +274,3 @@ def _with_start(pose: tuple[float, float, float], x: np.ndarray, y: np.ndarray,
                 yaw: np.ndarray) -> np.ndarray:
     """(T + 1, 3): the start pose, then the trajectory's."""
     return np.concatenate([np.array([pose]), np.stack([x, y, yaw], axis=1)])
-
-
-class GridLookup:
-    """The values of :meth:`TraversabilityMap.lookup <quadtrav.evaluate.maps.
-    TraversabilityMap.lookup>` (bilinear in x, y, linear and periodic in heading, 0 outside
-    the grid), computed faster for the planner's many poses: the probabilities are kept as
-    one flat float64 array with heading 0 repeated after the last, so each of the eight
-    neighbours of a pose is one ``take`` at a fixed offset. It copies the map (K + 1) x ny x
-    nx x 8 bytes (0.45 MB for 41 x 41 cells x 32 headings)."""
-
-    BLOCK = 4096
-    """Poses computed at a time."""
-
-    def __init__(self, prob: np.ndarray, x: np.ndarray, y: np.ndarray):
-        """``prob`` (K, ny, nx) at headings 2 pi k / K and the cells' coordinates ``x``
-        (nx,) and ``y`` (ny,), metres, equally spaced and increasing (as the map's)."""
-        prob = np.asarray(prob, np.float64)
-        self.headings, self.ny, self.nx = prob.shape
-        self.flat = np.concatenate([prob, prob[:1]]).ravel()
-        self.x0, self.x_step = _origin_step(np.asarray(x, np.float64))
-        self.y0, self.y_step = _origin_step(np.asarray(y, np.float64))
-        dx, dy, dk = int(self.nx > 1), self.nx * int(self.ny > 1), self.ny * self.nx
-        self.power_of_two = self.headings & (self.headings - 1) == 0  # k % K as k & (K - 1)
-        offsets = (0, dx, dy, dx + dy, dk, dk + dx, dk + dy, dk + dx + dy)
-        self.shifted = [self.flat[offset:] for offset in offsets]
-        """The eight neighbours' views: ``shifted[n][i]`` is the n-th neighbour of flat
-        index i (x, then y, then heading + 1)."""
-
-    @classmethod
-    def of(cls, trav_map: object) -> GridLookup:
-        """From a :class:`quadtrav.evaluate.maps.TraversabilityMap` (``prob``, ``x``, ``y``,
-        ``yaw`` with yaw = 2 pi k / K)."""
-        return cls(trav_map.prob, trav_map.x, trav_map.y)  # type: ignore[attr-defined]
-
-    def lookup(self, x: np.ndarray | float, y: np.ndarray | float,
-               yaw: np.ndarray | float) -> np.ndarray:
-        """float32 P(traversable) at world poses (m, m, rad; arrays broadcast together),
-        0 outside the grid. Computed ``BLOCK`` poses at a time, so the temporaries stay
-        small and in cache, and are reused rather than page-faulted in afresh."""
-        x, y, yaw = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64),
-                                        np.asarray(yaw, np.float64))
-        out = np.empty(x.shape, np.float32)
-        flat_out = out.reshape(-1)
-        x, y, yaw = x.reshape(-1), y.reshape(-1), yaw.reshape(-1)
-        for start in range(0, len(flat_out), self.BLOCK):
-            part = slice(start, start + self.BLOCK)
-            flat_out[part] = self._lookup(x[part], y[part], yaw[part])
-        return out
-
-    def _lookup(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-        """float64 values of 1-D poses."""
-        ix, tx, inside = _cell(x, self.x0, self.x_step, self.nx)
-        iy, ty, inside_y = _cell(y, self.y0, self.y_step, self.ny)
-        inside &= inside_y
-        if not (np.abs(yaw) <= _FAST_YAW).all():  # huge or not finite: wrap first
-            inside &= np.isfinite(yaw)
-            yaw = np.mod(np.where(np.isfinite(yaw), yaw, 0.0), 2 * np.pi)
-        fk = yaw * (self.headings / (2 * np.pi))
-        k = np.floor(fk)
-        tk = fk - k
-        k = k.astype(np.int64)
-        k = k & (self.headings - 1) if self.power_of_two else k % self.headings
-        k *= self.ny
-        k += iy
-        k *= self.nx
-        k += ix  # the flat index of the pose's lower corner (heading k, cell iy, ix)
-        p = [shifted.take(k) for shifted in self.shifted]
-        near = _bilinear(p[0], p[1], p[2], p[3], tx, ty)
-        far = _bilinear(p[4], p[5], p[6], p[7], tx, ty)
-        far -= near
-        far *= tk
-        far += near
-        far *= inside
-        return far
-
-
-def prepare(trav: CostSource | None) -> CostSource | None:
-    """A :class:`GridLookup` for a traversability map (anything with ``prob``, ``x``, ``y``
-    and ``yaw``), any other cost source (or None) as it is."""
-    if trav is not None and all(hasattr(trav, name) for name in ("prob", "x", "y", "yaw")):
-        return GridLookup.of(trav)
-    return trav
-
-
-def _origin_step(coords: np.ndarray) -> tuple[float, float]:
-    """An equally spaced axis's first coordinate and spacing (1 for a single cell)."""
-    n = len(coords)
-    step = float((coords[-1] - coords[0]) / (n - 1)) if n > 1 else 1.0
-    return float(coords[0]), step
-
-
-def _bilinear(p00: np.ndarray, p01: np.ndarray, p10: np.ndarray, p11: np.ndarray,
-              tx: np.ndarray, ty: np.ndarray) -> np.ndarray:
-    """Interpolate corners p<y><x> at fractions tx, ty (overwrites p00 and p10)."""
-    p01 -= p00
-    p01 *= tx
-    p00 += p01  # lerp at y0
-    p11 -= p10
-    p11 *= tx
-    p10 += p11  # lerp at y1
-    p10 -= p00
-    p10 *= ty
-    p00 += p10
-    return p00
-
-
-def _cell(values: np.ndarray, origin: float, step: float,
-          count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each value's lower cell index along an axis, its fraction toward the next cell, and
-    whether it lies on the grid (NaN does not; it gets cell 0)."""
-    f = (values - origin) / step
-    inside = (f >= -_EDGE) & (f <= count - 1 + _EDGE)
-    f = np.fmin(np.fmax(f, 0.0), count - 1.0)  # fmax turns NaN into 0
-    i = np.minimum(f.astype(np.int64), max(count - 2, 0))
-    return i, f - i, inside
