@@ -201,7 +201,7 @@ dwa: {v_min: 0.0, v_max: 0.45, w_max: 0.8, a_max: 0.5, alpha_max: 1.6, dt: 0.1, 
 navigate:
   terrain_set: test
   sources: [none, geometric, baseline, improved]
-  episodes_per_terrain: 2
+  episodes_per_terrain: 4
   seed: 0
   timeout_s: 60.0
   stuck_window_s: 15.0

@@ -34,6 +34,8 @@ def tiny_pipeline_params(root: Path) -> str:
     cfg.evaluate.paper.improved.cell = "improved-tiny"
     cfg.evaluate.bootstrap.resamples = 50
     cfg.evaluate.maps.merge_with({"headings": 4, "stride": 10})
+    cfg.navigate.merge_with({"episodes_per_terrain": 1, "timeout_s": 12.0, "workers": 1})
+    cfg.navigate.episodes.merge_with({"min_distance_m": 1.5, "max_distance_m": 3.5})
     return params_text(cfg)
 
 
@@ -45,7 +47,8 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path):
     (repo_copy / "params.yaml").write_text(tiny_pipeline_params(repo_copy))
     first = dvc("repro")
     stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved",
-              "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "maps", "compare")
+              "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "maps", "compare",
+              "navigate")
     for stage in stages:
         assert f"Running stage '{stage}'" in first, stage
     for model in ("baseline", "improved"):
@@ -63,6 +66,8 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path):
     assert "| baseline | 12 heightmaps, 5-5-5, Adadelta | 82% |" in report
     assert "| improved | 60 heightmaps, 32-64-128, Adam | 96% |" in report
     assert all(f"| {cell} |" in report for cell in CELLS)
+    navigation = workspace["reports/navigation.json"]["data"]
+    assert set(navigation["sources"]) == {"none", "geometric", "baseline", "improved"}
 
     # the confusion data renders with DVC's confusion template
     html = repo_copy / "dvc_plots" / "index.html"
@@ -73,7 +78,8 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path):
     cfg.models.improved.dropout = 0.25
     (repo_copy / "params.yaml").write_text(params_text(cfg))
     second = dvc("repro")
-    for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare"):
+    for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare",
+                  "navigate"):
         assert f"Running stage '{stage}'" in second, stage
     for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny"):
         assert f"Running stage '{stage}'" not in second, stage

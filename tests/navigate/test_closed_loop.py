@@ -112,6 +112,7 @@ def test_stage_writes_metrics_per_source(tmp_path: Path):
     for stats in summary["sources"].values():
         assert stats["episodes"] == 1
         assert 0.0 <= stats["success_rate"] <= 1.0 and 0.0 <= stats["spl"] <= 1.0
+        assert stats["success_ci95_low"] <= stats["success_rate"] <= stats["success_ci95_high"]
         assert {"falls", "stuck", "timeouts", "time_to_goal_s", "path_ratio"} <= set(stats)
     assert "| geometric |" in (root / "reports/navigation.md").read_text()
     assert (root / "reports/navigation/test-000-flat.png").is_file()

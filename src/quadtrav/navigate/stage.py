@@ -108,9 +108,11 @@ def metrics(records: list[dict]) -> dict[str, float]:
     wins = [r for r in records if r["outcome"] == "success"]
     spl = [(r["outcome"] == "success") * r["geodesic_m"] / max(r["path_m"], r["geodesic_m"])
            for r in records]
+    low, high = _wilson(counts["success"], n)
     return {
         "episodes": n,
         "success_rate": round(counts["success"] / n, 4) if n else 0.0,
+        "success_ci95_low": low, "success_ci95_high": high,
         "falls": counts["fell"], "stuck": counts["stuck"], "timeouts": counts["timeout"],
         "left_map": counts["left_map"], "unstable": counts["unstable"],
         "time_to_goal_s": round(float(np.mean([r["time_s"] for r in wins])), 2) if wins
@@ -121,18 +123,34 @@ def metrics(records: list[dict]) -> dict[str, float]:
     }
 
 
+def _wilson(successes: int, n: int) -> tuple[float | None, float | None]:
+    """The 95% Wilson score interval of a success rate (None without episodes)."""
+    if not n:
+        return None, None
+    from scipy.stats import binomtest
+
+    interval = binomtest(successes, n).proportion_ci(0.95, method="wilson")
+    return round(float(interval.low), 4), round(float(interval.high), 4)
+
+
 def table(summary: dict) -> str:
     """The markdown table of the per-source metrics."""
     def cell(value: Any) -> str:
         return "–" if value is None else f"{value:g}" if isinstance(value, float) else str(value)
 
-    head = ["source", "episodes", "success", "SPL", "falls", "stuck", "timeouts", "left map",
-            "time to goal (s)", "path / straight"]
-    keys = ["episodes", "success_rate", "spl", "falls", "stuck", "timeouts", "left_map",
-            "time_to_goal_s", "path_ratio"]
+    def success(stats: dict) -> str:
+        if stats["success_ci95_low"] is None:
+            return "–"
+        return (f"{100 * stats['success_rate']:.0f}% [{100 * stats['success_ci95_low']:.0f}, "
+                f"{100 * stats['success_ci95_high']:.0f}]")
+
+    head = ["source", "episodes", "success [95% CI]", "SPL", "falls", "stuck", "timeouts",
+            "left map", "time to goal (s)", "path / straight"]
+    keys = ["spl", "falls", "stuck", "timeouts", "left_map", "time_to_goal_s", "path_ratio"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for source, stats in summary["sources"].items():
-        lines.append("| " + " | ".join([source, *(cell(stats[k]) for k in keys)]) + " |")
+        lines.append("| " + " | ".join([source, str(stats["episodes"]), success(stats),
+                                        *(cell(stats[k]) for k in keys)]) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -146,7 +164,8 @@ def report_text(summary: dict) -> str:
         "for map sources. Success: within the goal tolerance before the timeout. SPL "
         "(Anderson et al. 2018): mean of success x shortest / max(path, shortest), shortest "
         "the geodesic over the geometric free grid. Time to goal and path / straight-line "
-        "distance: means over the successes.\n\n" + table(summary))
+        "distance: means over the successes. Success intervals: Wilson 95%.\n\n"
+        + table(summary))
 
 
 def figure(heightmap: Heightmap, records: list[dict], sources: list[str]):
