@@ -36,6 +36,8 @@ bench: $(STAMP)  ## speed benchmarks, printed as ratios against in-run reference
 	$(PYTHON) benchmarks/bench_terrain.py
 	$(PYTHON) benchmarks/bench_rollouts.py
 	$(PYTHON) benchmarks/bench_train.py
+	$(PYTHON) benchmarks/bench_dwa.py
+	$(PYTHON) benchmarks/bench_traversability_map.py
 
 envelope: $(STAMP)  ## the robot's capability envelope -> reports/robot/envelope.{json,png}
 	$(PYTHON) benchmarks/robot_envelope.py
