@@ -236,7 +236,8 @@ def report_markdown(cfg: EvaluateConfig, ablation: AblationConfig,
         f"training samples in epochs of {ablation.epoch_samples:,}, whatever its training set, "
         "the best validation epoch kept. This budget is smaller than the headline models' "
         "(see `conf/ablation/default.yaml`), so a cell can score below the headline model of "
-        "the same setup.",
+        "the same setup. Seconds to the best validation epoch are wall time on a shared machine: "
+        "runs that trained beside other work took longer, so compare them with care.",
         "",
         "| cell | model | training set | optimizer | test accuracy | balanced acc. | AUC | "
         "FPR | val accuracy | s to best val |",

@@ -70,7 +70,7 @@ def comparison_figure(cells: Mapping[str, object],
     for its two setups (stars), our headline models (diamonds) and the geometric baseline
     (dashed line)."""
     names = list(cells)
-    fig, ax = plt.subplots(figsize=(9.0, 0.55 * len(names) + 1.8), layout="constrained")
+    fig, ax = plt.subplots(figsize=(11.0, 0.55 * len(names) + 1.8), layout="constrained")
     rows = np.arange(len(names))[::-1]
     for row, name in zip(rows, names, strict=True):
         values = [seed["accuracy"] for seed in per_seed[name].values()]
@@ -91,6 +91,6 @@ def comparison_figure(cells: Mapping[str, object],
     ax.set_yticks(rows, names)
     ax.set_xlim(0.5, 1.0)
     ax.set_xlabel("test accuracy (held-out terrains)")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.set_title("Test accuracy: paper vs ours, and the ablation grid")
     return fig

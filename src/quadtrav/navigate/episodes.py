@@ -183,12 +183,16 @@ def sample_episodes(heightmap: Heightmap, cfg: EpisodeConfig, count: int, seed: 
             (a, b))
         if len(crossing) >= count:
             break
-    chosen = (crossing + clear)[:count]
     episodes = []
-    for a, b in chosen:
+    for a, b in crossing + clear:
+        if len(episodes) == count:
+            break
         (sx, sy), (gx, gy) = centres[a], centres[b]
         straight = float(np.hypot(gx - sx, gy - sy))
         geodesic = float(grid.geodesic((sx, sy), np.array([[gx, gy]]))[0])
+        if not np.isfinite(geodesic):
+            # one component by 8-connectivity, but no path without cutting a blocked corner
+            continue
         episodes.append(Episode(
             start=(float(sx), float(sy), float(np.arctan2(gy - sy, gx - sx))),
             goal=(float(gx), float(gy)), straight_m=straight,
