@@ -111,13 +111,15 @@ def traversability_map_command(
         help="flat-ground advancement for labeling --rollouts (default: reports/dataset.json)")
                                   ] = None,
     params: Annotated[Path, typer.Option(
-        help="config for the patch geometry (unless the checkpoint stores it) and labels")
+        help="config for the patch geometry (dataset.patch) and labels")
                       ] = Path("params.yaml"),
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
 ) -> None:
     """Map a CNN's P(traversable) over a heightmap, at every cell and heading."""
     import time
 
+    from quadtrav.config import load_params, section
+    from quadtrav.dataset.config import DatasetConfig
     from quadtrav.figures import save_png
     from quadtrav.heightmap import Heightmap
 
@@ -128,7 +130,7 @@ def traversability_map_command(
         from quadtrav.evaluate.maps import traversability_map
 
         classifier = CNNClassifier.from_checkpoint(checkpoint)
-        patch_cfg = _map_patch_config(classifier.info or {}, checkpoint, params)
+        patch_cfg = section(load_params(params), "dataset", DatasetConfig, params).patch
         if classifier.patch_size != patch_cfg.size:
             raise QuadtravError(checkpoint, f"takes {classifier.patch_size} x "
                                 f"{classifier.patch_size} patches, but the patch geometry "
@@ -151,24 +153,6 @@ def traversability_map_command(
     typer.echo(f"wrote {npz} and {png}: {classifier.name} on {nx} x {ny} cells x {headings} "
                f"headings, {100 * tmap.traversable_share():.1f}% of cells traversable in every "
                f"heading (P >= 0.5), mapped in {seconds:.1f} s")
-
-
-def _map_patch_config(info: dict, checkpoint: Path, params: Path):
-    """The patch geometry a checkpoint was trained with: its ``info["patch"]`` if stored,
-    else params.yaml's ``dataset.patch``."""
-    from dataclasses import fields
-
-    from quadtrav.config import load_params, section
-    from quadtrav.dataset.config import DatasetConfig, PatchConfig
-
-    stored = info.get("patch")
-    if isinstance(stored, dict):
-        known = {f.name for f in fields(PatchConfig)}
-        try:
-            return PatchConfig(**{k: v for k, v in stored.items() if k in known})
-        except TypeError as exc:
-            raise QuadtravError(checkpoint, f"bad stored patch geometry ({exc})") from exc
-    return section(load_params(params), "dataset", DatasetConfig, params).patch
 
 
 def _map_truth(heightmap, heightmap_file: Path, dataset: Path | None, rollouts: Path | None,

@@ -11,8 +11,9 @@ with one line naming the key.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -21,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from quadtrav.atomic import write_text
-from quadtrav.errors import QuadtravError
+from quadtrav.errors import QuadtravError, run_main
 from quadtrav.paths import project_root
 
 T = TypeVar("T")
@@ -137,3 +138,22 @@ def _describe(exc: OmegaConfBaseException) -> str:
     if "Missing key" in message:
         return "required key is missing"
     return message
+
+
+def stage_parser(prog: str, doc: str | None, example: str) -> argparse.ArgumentParser:
+    """The command line every stage shares: ``--params`` and ``key=value`` overrides
+    (``example`` shows one in ``--help``); stages add their own options to it."""
+    parser = argparse.ArgumentParser(prog=prog, description=doc,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--params", type=Path, default=Path(PARAMS_FILE),
+                        help=f"composed config to read (default: {PARAMS_FILE})")
+    parser.add_argument("overrides", nargs="*", help=f"key=value overrides, e.g. {example}")
+    return parser
+
+
+def run_stage(prog: str, doc: str | None, example: str,
+              run: Callable[[Path, list[str]], object], argv: list[str] | None = None) -> None:
+    """Parse a stage's command line (:func:`stage_parser`) and run ``run(params,
+    overrides)``, bad input reported as one line (:func:`quadtrav.errors.run_main`)."""
+    args = stage_parser(prog, doc, example).parse_args(argv)
+    run_main(lambda: run(args.params, args.overrides))

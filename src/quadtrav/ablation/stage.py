@@ -24,7 +24,6 @@ Each seed is one MLflow run ``ablation-<cell>-s<seed>``, tagged ``cell`` and ``a
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 from pathlib import Path
@@ -34,7 +33,7 @@ from omegaconf import OmegaConf
 
 from quadtrav.ablation.config import ablation_config
 from quadtrav.atomic import write_json
-from quadtrav.config import load_params
+from quadtrav.config import load_params, stage_parser
 from quadtrav.errors import QuadtravError, run_main
 
 OUT_DIR = Path("data/ablation")
@@ -127,11 +126,7 @@ def summarise(cell: str, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m quadtrav.ablation", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = stage_parser("python -m quadtrav.ablation", __doc__, "ablation.seeds=[0]")
     parser.add_argument("--cell", required=True, help="a key of ablation.cells")
-    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
-                        help="composed config to read (default: params.yaml)")
-    parser.add_argument("overrides", nargs="*", help="key=value (e.g. ablation.seeds=[0])")
     args = parser.parse_args(argv)
     run_main(lambda: run(args.cell, args.params, args.overrides))

@@ -11,7 +11,6 @@ from its own terrains only, never from shuffling patches between sets.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import time
 from dataclasses import asdict
@@ -22,14 +21,14 @@ from tqdm import tqdm
 
 from quadtrav import tracking
 from quadtrav.atomic import write_json
-from quadtrav.config import flatten, load_params, section
+from quadtrav.config import flatten, load_params, run_stage, section
 from quadtrav.dataset.calibrate import flat_advancement
 from quadtrav.dataset.config import DatasetConfig
 from quadtrav.dataset.figure import examples_figure
 from quadtrav.dataset.labels import label_samples
 from quadtrav.dataset.patches import extract
 from quadtrav.dataset.records import PatchSet
-from quadtrav.errors import QuadtravError, run_main
+from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.rollouts.config import RolloutsConfig
@@ -171,9 +170,4 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m quadtrav.dataset", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--params", type=Path, default=Path("params.yaml"))
-    parser.add_argument("overrides", nargs="*", help="key=value, e.g. dataset.label.window_s=2")
-    args = parser.parse_args(argv)
-    run_main(lambda: run(args.params, args.overrides))
+    run_stage("python -m quadtrav.dataset", __doc__, "dataset.label.window_s=2", run, argv)

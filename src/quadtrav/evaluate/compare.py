@@ -17,7 +17,6 @@ changed). Writes:
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import itertools
 import json
@@ -29,8 +28,8 @@ import numpy as np
 
 from quadtrav.ablation.config import AblationConfig, CellConfig, ablation_config
 from quadtrav.atomic import write_json, write_text
-from quadtrav.config import load_params
-from quadtrav.errors import QuadtravError, run_main
+from quadtrav.config import load_params, run_stage
+from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
 from quadtrav.evaluate.metrics import classification_metrics
 from quadtrav.evaluate.stage import DATA_DIR, GEOMETRIC, METRICS_DIR, load_set
@@ -283,14 +282,7 @@ def report_markdown(cfg: EvaluateConfig, ablation: AblationConfig,
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m quadtrav.evaluate.compare",
-                                     description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
-                        help="composed config to read (default: params.yaml)")
-    parser.add_argument("overrides", nargs="*", help="key=value")
-    args = parser.parse_args(argv)
-    run_main(lambda: run(args.params, args.overrides))
+    run_stage("python -m quadtrav.evaluate.compare", __doc__, "evaluate.threshold=0.6", run, argv)
 
 
 if __name__ == "__main__":

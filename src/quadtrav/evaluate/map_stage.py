@@ -17,7 +17,6 @@ stage (``data/maps`` persists) resumes where it stopped.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import math
@@ -27,9 +26,9 @@ from typing import Any
 
 from tqdm import tqdm
 
-from quadtrav.config import as_dict, load_params, section
+from quadtrav.config import as_dict, load_params, run_stage, section
 from quadtrav.dataset.config import DatasetConfig, PatchConfig
-from quadtrav.errors import QuadtravError, run_main
+from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import MapsConfig, evaluate_config
 from quadtrav.evaluate.maps import TraversabilityMap, traversability_map
 from quadtrav.evaluate.stage import (
@@ -161,14 +160,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m quadtrav.evaluate.map_stage",
-                                     description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
-                        help="composed config to read (default: params.yaml)")
-    parser.add_argument("overrides", nargs="*", help="key=value (e.g. evaluate.maps.stride=10)")
-    args = parser.parse_args(argv)
-    run_main(lambda: run(args.params, args.overrides))
+    run_stage("python -m quadtrav.evaluate.map_stage", __doc__, "evaluate.maps.stride=10", run,
+              argv)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,6 @@ computed, each atomically.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 from pathlib import Path
@@ -36,10 +35,10 @@ import numpy as np
 
 from quadtrav import tracking
 from quadtrav.atomic import write_bytes, write_json, write_text
-from quadtrav.config import load_params, section
+from quadtrav.config import load_params, run_stage, section
 from quadtrav.dataset.config import DatasetConfig, PatchConfig
 from quadtrav.dataset.records import PatchSet
-from quadtrav.errors import QuadtravError, run_main
+from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
 from quadtrav.evaluate.metrics import (
     bootstrap_intervals,
@@ -226,10 +225,4 @@ def log_to_mlflow(results: dict[str, dict[str, Any]], cfg: EvaluateConfig, model
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m quadtrav.evaluate", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
-                        help="composed config to read (default: params.yaml)")
-    parser.add_argument("overrides", nargs="*", help="key=value (e.g. evaluate.threshold=0.6)")
-    args = parser.parse_args(argv)
-    run_main(lambda: run(args.params, args.overrides))
+    run_stage("python -m quadtrav.evaluate", __doc__, "evaluate.threshold=0.6", run, argv)

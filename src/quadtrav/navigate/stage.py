@@ -20,7 +20,6 @@ straight line).
 
 from __future__ import annotations
 
-import argparse
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -33,8 +32,8 @@ from tqdm import tqdm
 
 from quadtrav import tracking
 from quadtrav.atomic import write_json, write_text
-from quadtrav.config import flatten, load_params, section
-from quadtrav.errors import QuadtravError, run_main
+from quadtrav.config import flatten, load_params, run_stage, section
+from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.maps import TraversabilityMap
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.navigate.closed_loop import OUTCOMES, Limits, navigate_terrain
@@ -266,9 +265,4 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m quadtrav.navigate", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--params", type=Path, default=Path("params.yaml"))
-    parser.add_argument("overrides", nargs="*", help="key=value, e.g. navigate.seed=1")
-    args = parser.parse_args(argv)
-    run_main(lambda: run(args.params, args.overrides))
+    run_stage("python -m quadtrav.navigate", __doc__, "navigate.seed=1", run, argv)

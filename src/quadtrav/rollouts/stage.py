@@ -17,7 +17,6 @@ or removed.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import multiprocessing
@@ -32,8 +31,8 @@ from tqdm import tqdm
 
 from quadtrav import tracking
 from quadtrav.atomic import write_json
-from quadtrav.config import flatten, load_params, section
-from quadtrav.errors import QuadtravError, run_main
+from quadtrav.config import flatten, load_params, run_stage, section
+from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.robot import RobotConfig
@@ -281,9 +280,4 @@ def summarise(members: dict[str, list[str]], out_dir: Path, wall: dict[str, floa
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m quadtrav.rollouts", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--params", type=Path, default=Path("params.yaml"))
-    parser.add_argument("overrides", nargs="*", help="key=value, e.g. rollouts.trials_per_map=4")
-    args = parser.parse_args(argv)
-    run_main(lambda: run(args.params, args.overrides))
+    run_stage("python -m quadtrav.rollouts", __doc__, "rollouts.trials_per_map=4", run, argv)

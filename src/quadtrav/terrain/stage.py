@@ -12,7 +12,6 @@ generated. Parameters, timings and figures are logged to MLflow.
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import tempfile
 import time
@@ -23,8 +22,7 @@ from tqdm import tqdm
 
 from quadtrav import tracking
 from quadtrav.atomic import write_json
-from quadtrav.config import as_dict, flatten, load_params, section
-from quadtrav.errors import run_main
+from quadtrav.config import as_dict, flatten, load_params, run_stage, section
 from quadtrav.figures import save_png
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.terrain.figure import set_figure
@@ -100,10 +98,4 @@ def run(params: Path, overrides: list[str], out_dir: Path = OUT_DIR,
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m quadtrav.terrain", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
-                        help="composed config to read (default: params.yaml)")
-    parser.add_argument("overrides", nargs="*", help="key=value overrides, e.g. terrain.size_m=8")
-    args = parser.parse_args(argv)
-    run_main(lambda: run(args.params, args.overrides))
+    run_stage("python -m quadtrav.terrain", __doc__, "terrain.size_m=8", run, argv)

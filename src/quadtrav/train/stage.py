@@ -32,7 +32,6 @@ the curves and the metrics file.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import hashlib
 import io
@@ -44,7 +43,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from quadtrav import tracking
 from quadtrav.atomic import write_json, write_text
-from quadtrav.config import as_dict, compose, flatten, load_params
+from quadtrav.config import as_dict, compose, flatten, load_params, stage_parser
 from quadtrav.errors import QuadtravError, run_main
 from quadtrav.train.config import ModelConfig, TrainConfig, model_config, train_config
 
@@ -230,13 +229,9 @@ def curves_csv(rows: list[dict[str, float]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m quadtrav.train", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = stage_parser("python -m quadtrav.train", __doc__,
+                          "train.seed=1, or a Hydra group override such as "
+                          "optimizer@models.improved.optimizer=sgd")
     parser.add_argument("--model", required=True, help="a key of models: in params.yaml")
-    parser.add_argument("--params", type=Path, default=Path("params.yaml"),
-                        help="composed config to read (default: params.yaml)")
-    parser.add_argument("overrides", nargs="*",
-                        help="key=value (e.g. train.seed=1), or Hydra group overrides "
-                             "(e.g. optimizer@models.improved.optimizer=sgd)")
     args = parser.parse_args(argv)
     run_main(lambda: run(args.model, args.params, args.overrides))
