@@ -1,6 +1,7 @@
 # The quadtrav pipeline. `dvc repro` runs it from the committed params.yaml;
 # `dvc exp run -S key=value` recomposes conf/ (Hydra) into params.yaml first.
-# Stages: terrain -> rollouts -> dataset -> train@<model> -> evaluate -> navigate.
+# Stages: terrain -> rollouts -> dataset -> train@<model> -> evaluate -> navigate; the
+# `experiment` stage trains the top-level model/optimizer for `dvc exp` grids.
 stages:
   terrain:
     cmd: python -m quadtrav.terrain
@@ -80,6 +81,28 @@ stages:
             cache: false
             x: epoch
             y: val_acc
+  experiment:   # the experiment workflow: dvc exp run -S model=... -S optimizer=...
+    cmd: python -m quadtrav.experiment
+    deps:
+      - data/datasets
+      - src/quadtrav/experiment
+      - src/quadtrav/train
+      - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/metrics.py
+    params:
+      - model
+      - optimizer
+      - experiment
+      - train
+      - evaluate.threshold
+    outs:
+      - data/experiment
+    metrics:
+      - reports/experiment.json:
+          cache: false
+    plots:
+      - reports/experiment_curves.csv:
+          cache: false
   ablation:
     # one stage per cell of ablation.cells: architecture x data (2 x 2) and the optimizer
     # swapped, every seed of ablation.seeds, all under the grid's common budget

@@ -209,3 +209,29 @@ navigate:
   workers: 0
   episodes: {cell_m: 0.25, footprint_m: 0.8, max_slope_deg: 25.0, max_step_m: 0.2,
     edge_margin_m: 1.0, min_distance_m: 4.0, max_distance_m: 7.0, candidates: 400}
+model:
+  optimizer:
+    name: adam
+    lr: 0.001
+    betas: [0.9, 0.999]
+    eps: 1.0e-08
+    weight_decay: 0.0
+  train_set: train60
+  patch_size: 32
+  input_scale: 10.0
+  filters: [32, 64, 128]
+  kernel_size: 3
+  padding: valid
+  batchnorm: true
+  pool: each
+  pool_size: 2
+  dense: 128
+  dropout: 0.5
+optimizer:
+  name: adam
+  lr: 0.001
+  betas: [0.9, 0.999]
+  eps: 1.0e-08
+  weight_decay: 0.0
+experiment: {seed: 0, max_samples: 200000, epoch_samples: 100000, patience: 2, num_threads: 1,
+  eval_set: test}

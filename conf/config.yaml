@@ -17,4 +17,32 @@ defaults:
   - evaluate: default
   - dwa: default
   - navigate: default
+  # The experiment workflow (`experiment` stage, `dvc exp run -S model=... -S optimizer=...`,
+  # and Hydra sweeps `python -m quadtrav.train -m ...`): one architecture from conf/model/
+  # trained with one optimizer, under the budget of conf/experiment/.
+  - model: improved
+  - optimizer: adam
+  - experiment: default
+  - override hydra/launcher: basic   # sequential, in this process; see conf/hydra/launcher/
+  - override hydra/job_logging: none # Lightning and the stages print their own progress
   - _self_
+
+# the experiment's model trains with the top-level `optimizer`, whatever its own file names
+model:
+  optimizer: ${optimizer}
+
+# Hydra's own settings, for the Hydra app `python -m quadtrav.train [-m] ...` only
+# (params.yaml never holds them). Each job of a sweep writes its checkpoint, curves and
+# result.json in multirun/<sweep>/<job>; the sweep's table goes to reports/sweeps/<sweep>.
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
+  callbacks:
+    sweep_summary:
+      _target_: quadtrav.experiment.sweep.SweepSummary
+      reports_dir: reports/sweeps

@@ -85,6 +85,24 @@ def load_params(path: str | Path = PARAMS_FILE, overrides: Sequence[str] = ()) -
     return cfg
 
 
+def load_config(params: str | Path, overrides: Sequence[str] = ()) -> tuple[DictConfig, str]:
+    """A stage's config and where it came from (for messages): params.yaml with ``key=value``
+    overrides, or, when any override is a Hydra group override (``optimizer=sgd`` where
+    ``conf/optimizer/`` is a group, ``optimizer@models.improved.optimizer=sgd``, ``+a=b``),
+    ``conf/`` composed with all of them, params.yaml left alone."""
+    if any(is_group_override(o) for o in overrides):
+        return compose(overrides), f"{CONF_DIR}/ (composed with the overrides)"
+    return load_params(params, overrides), str(params)
+
+
+def is_group_override(override: str, root: Path | None = None) -> bool:
+    """Whether ``override`` selects a config group option rather than setting a value."""
+    key = override.partition("=")[0]
+    if "@" in key or "/" in key or key.startswith(("+", "~")):
+        return True
+    return (root or project_root()).joinpath(CONF_DIR, key).is_dir()
+
+
 def section(cfg: DictConfig, key: str, schema: type[T], where: str | Path = PARAMS_FILE) -> T:
     """Validate ``cfg[key]`` against the dataclass ``schema`` and return an instance of it.
 

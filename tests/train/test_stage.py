@@ -9,11 +9,11 @@ import torch
 from mlflow.tracking import MlflowClient
 
 from quadtrav import tracking
-from quadtrav.config import load_params
+from quadtrav.config import load_config, load_params
 from quadtrav.train.checkpoint import load_checkpoint, read_checkpoint
 from quadtrav.train.config import model_config
 from quadtrav.train.data import load_patches
-from quadtrav.train.stage import load_config, run
+from quadtrav.train.stage import run
 
 from ..conftest import assert_one_line_error, run_module
 from .conftest import synthetic_set, tiny_params

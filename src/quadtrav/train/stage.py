@@ -4,9 +4,9 @@
     python -m quadtrav.train --model improved optimizer@models.improved.optimizer=sgd
 
 Reads ``models.<model>`` and ``train`` from params.yaml (with ``key=value`` overrides).
-Given a Hydra group override (a key with ``@`` or ``/``, e.g. the optimizer switch above),
-it composes ``conf/`` with all the overrides instead, as ``quadtrav params`` would, and
-leaves params.yaml alone: that is the way to try a variant standalone.
+Given a Hydra group override (e.g. the optimizer switch above), it composes ``conf/`` with
+all the overrides instead, as ``quadtrav params`` would, and leaves params.yaml alone: that
+is the way to try a variant standalone (:func:`quadtrav.config.load_config`).
 
 Trains on ``data/datasets/<train_set>.npz``, validates each epoch on
 ``data/datasets/<val_set>.npz`` (other terrains), seeded and deterministic, with early
@@ -43,7 +43,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from quadtrav import tracking
 from quadtrav.atomic import write_json, write_text
-from quadtrav.config import as_dict, compose, flatten, load_params, stage_parser
+from quadtrav.config import as_dict, flatten, load_config, stage_parser
 from quadtrav.errors import QuadtravError, run_main
 from quadtrav.train.config import ModelConfig, TrainConfig, model_config, train_config
 
@@ -51,18 +51,6 @@ DATA_DIR = Path("data/datasets")
 MODELS_DIR = Path("data/models")
 REPORTS_DIR = Path("reports/train")
 CURVE_COLUMNS = ("epoch", "train_loss", "train_acc", "val_loss", "val_acc")
-
-
-def load_config(params: Path, overrides: list[str]) -> tuple[DictConfig, str]:
-    """The config to train with, and where it came from (for messages)."""
-    if any(_is_group_override(o) for o in overrides):
-        return compose(overrides), "conf/ (composed with the overrides)"
-    return load_params(params, overrides), str(params)
-
-
-def _is_group_override(override: str) -> bool:
-    key = override.partition("=")[0]
-    return "@" in key or "/" in key or key.startswith(("+", "~"))
 
 
 def file_sha256(path: Path) -> str:
@@ -91,13 +79,14 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
                 name: str | None = None, run_label: str | None = None,
                 extra_tags: dict[str, str] | None = None, data_dir: Path = DATA_DIR,
                 models_dir: Path = MODELS_DIR, reports_dir: Path = REPORTS_DIR,
-                ) -> dict[str, Any]:
+                experiment: str = tracking.DEFAULT_EXPERIMENT) -> dict[str, Any]:
     """Train ``models.<model>`` of an already loaded config.
 
     Outputs are named ``name`` (default: the model): ``<models_dir>/<name>/best.ckpt`` and
     ``run.json`` (its MLflow run id), ``<reports_dir>/<name>.json`` and ``_curves.csv``;
-    the MLflow run is ``run_label`` (default :func:`run_name`), tagged with ``extra_tags``
-    besides the usual ones. The ablation grid trains its cells through this.
+    the MLflow run is ``run_label`` (default :func:`run_name`) in the MLflow experiment
+    ``experiment``, tagged with ``extra_tags`` besides the usual ones (they win). The
+    ablation grid and the experiment workflow train through this.
     """
     name = name or model
     cfg = model_config(loaded, model, where)
@@ -158,8 +147,9 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
         **(extra_tags or {}),
     }
     with tracking.start_run("train", run_name=run_label or run_name(model, cfg, train),
-                            params=mlflow_params, tags=tags) as mlflow_run:
-        logger = MLFlowLogger(experiment_name=tracking.DEFAULT_EXPERIMENT,
+                            params=mlflow_params, tags=tags,
+                            experiment=experiment) as mlflow_run:
+        logger = MLFlowLogger(experiment_name=experiment,
                               tracking_uri=tracking.tracking_uri(),
                               run_id=mlflow_run.info.run_id, log_model=False)
         trainer = L.Trainer(

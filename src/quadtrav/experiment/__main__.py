@@ -1,0 +1,3 @@
+from quadtrav.experiment.stage import main
+
+main()
