@@ -237,3 +237,13 @@ stages:
     plots:
       - reports/navigation:
           cache: false
+
+# Plots across stages: `dvc plots show training-accuracy` (and `dvc plots diff` of experiments)
+plots:
+  - training-accuracy:
+      title: Accuracy per epoch (train@baseline, train@improved, experiment)
+      x: epoch
+      y:
+        reports/train/baseline_curves.csv: [train_acc, val_acc]
+        reports/train/improved_curves.csv: [train_acc, val_acc]
+        reports/experiment_curves.csv: [train_acc, val_acc]

@@ -80,7 +80,7 @@ def run_experiment(cfg: DictConfig, where: str | Path, source: str, *, name: str
     from quadtrav.evaluate.metrics import classification_metrics
 
     checkpoint = models_dir / name / "best.ckpt"
-    print(f"experiment {name}: scoring {checkpoint} on {eval_file} ({len(eval_set)} patches)",
+    print(f"experiment: scoring {checkpoint} on {eval_file} ({len(eval_set)} patches)",
           flush=True)
     prob = CNNClassifier.from_checkpoint(checkpoint).predict(eval_set.patches)
     scored = classification_metrics(eval_set.label.astype(np.int64), prob, threshold)
@@ -96,7 +96,7 @@ def run_experiment(cfg: DictConfig, where: str | Path, source: str, *, name: str
             mlflow.log_metrics(test)
             mlflow.set_tag("test_set", experiment.eval_set)
     write_json(reports_dir / f"{name}.json", result)
-    print(f"experiment {name}: {label} with {model.optimizer.name}: val acc "
+    print(f"experiment: {label} with {model.optimizer.name}: val acc "
           f"{metrics['best_val_acc']:.4f}, {experiment.eval_set} acc "
           f"{test.get('test_accuracy', float('nan')):.4f}", flush=True)
     return result
