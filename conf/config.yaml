@@ -42,6 +42,18 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  help:
+    app_name: python -m quadtrav.train
+    header: |-
+      ${hydra.help.app_name}: train and score the experiment's model (the top-level model
+      with the top-level optimizer, under the experiment budget) on data/datasets/, for one
+      run or, with -m, a sweep (README: Experiments). With --model NAME it is instead the
+      pipeline's train stage, which reads params.yaml (--model NAME --help).
+    footer: |-
+      Examples:
+        ${hydra.help.app_name} -m model.filters='[16,32,64]','[32,64,128]' optimizer=adam,sgd
+        ${hydra.help.app_name} -m hydra/launcher=parallel optimizer=adam,adadelta
+        ${hydra.help.app_name} -m +tune=lr_dropout
   callbacks:
     sweep_summary:
       _target_: quadtrav.experiment.sweep.SweepSummary

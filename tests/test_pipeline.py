@@ -1,12 +1,17 @@
 """The whole DVC pipeline on a tiny config, in a copy of the repository."""
 
 import json
+import os
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
+from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
-from quadtrav.config import params_text
+from quadtrav.config import compose, params_text
 
 from .conftest import TINY_SETS, run_dvc
 
@@ -36,17 +41,18 @@ def tiny_pipeline_params(root: Path) -> str:
     cfg.evaluate.maps.merge_with({"headings": 4, "stride": 10})
     cfg.navigate.merge_with({"episodes_per_terrain": 1, "timeout_s": 12.0, "workers": 1})
     cfg.navigate.episodes.merge_with({"min_distance_m": 1.5, "max_distance_m": 3.5})
+    cfg.experiment.merge_with({"max_samples": 1000, "epoch_samples": 500})
     return params_text(cfg)
 
 
 @pytest.mark.slow
-def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path):
+def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isolated_mlflow):
     def dvc(*args: str) -> str:
         return run_dvc(repo_copy, *args)
 
     (repo_copy / "params.yaml").write_text(tiny_pipeline_params(repo_copy))
     first = dvc("repro")
-    stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved",
+    stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved", "experiment",
               "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "maps", "compare",
               "navigate")
     for stage in stages:
@@ -81,5 +87,67 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path):
     for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare",
                   "navigate"):
         assert f"Running stage '{stage}'" in second, stage
-    for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny"):
+    for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny",
+                  "experiment"):
         assert f"Running stage '{stage}'" not in second, stage
+    as_conf_profile(repo_copy)
+    subprocess.run(["git", "add", "-A"], cwd=repo_copy, check=True)
+    subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@example.com", "commit",
+                    "-qm", "tiny results"], cwd=repo_copy, check=True)
+
+    # a queued dvc exp grid over the experiment stage: only that stage reruns in each, and
+    # every experiment lands in the one MLflow store with its DVC name
+    queued = dvc("exp", "run", "--queue", "-S", "model=baseline,improved",
+                 "-S", "optimizer=sgd")
+    assert queued.count("Queued experiment") == 2
+    run_queue(repo_copy)
+    shown = json.loads(dvc("exp", "show", "--json"))
+    experiments = [exp for rev in shown for exp in (rev.get("experiments") or [])]
+    assert len(experiments) == 2
+    models = set()
+    for exp in experiments:
+        (run,) = exp["revs"]
+        metrics = run["data"]["metrics"]["reports/experiment.json"]["data"]
+        assert metrics["optimizer"] == "sgd" and 0.0 <= metrics["test_accuracy"] <= 1.0
+        models.add(metrics["model"])
+    assert models == {"baseline", "improved"}
+    client = MlflowClient(tracking_uri=isolated_mlflow)
+    runs = client.search_runs([client.get_experiment_by_name("quadtrav").experiment_id],
+                              "tags.experiment = '1' and tags.optimizer = 'sgd'")
+    assert {r.data.tags["dvc_experiment"] for r in runs} == {e["name"] for e in experiments}
+
+
+def as_conf_profile(repo: Path) -> None:
+    """Make the copy's conf/ compose to its (tiny) params.yaml, as `dvc exp run -S` composes
+    conf/ with the overrides (DVC's Hydra mode): every section but the experiment's own
+    model and optimizer, which the grid selects, becomes a profile in its defaults."""
+    params = OmegaConf.load(repo / "params.yaml")
+    for key in ("model", "optimizer"):
+        params.pop(key)
+    profile = repo / "conf/profile/tiny_test.yaml"
+    profile.parent.mkdir(exist_ok=True)
+    profile.write_text("# @package _global_\n" + OmegaConf.to_yaml(params))
+    config = repo / "conf/config.yaml"
+    config.write_text(config.read_text().replace("  - _self_\n", "  - profile: tiny_test\n"
+                                                 "  - _self_\n", 1))
+    assert params_text(compose(root=repo)) == (repo / "params.yaml").read_text()
+
+
+def run_queue(repo: Path, timeout_s: float = 600.0) -> None:
+    """``dvc queue start`` and wait until no queued experiment is left, or fail."""
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    subprocess.Popen([sys.executable, "-m", "dvc", "queue", "start", "-j", "1"], cwd=repo,
+                     env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        status = run_dvc(repo, "queue", "status")
+        failed = [line.split()[1] for line in status.splitlines()
+                  if line.rstrip().endswith("Failed")]
+        if failed:
+            logs = run_dvc(repo, "queue", "logs", failed[0])
+            pytest.fail(f"a queued experiment failed:\n{status}\n{logs[-3000:]}")
+        if "Queued" not in status and "Running" not in status:
+            run_dvc(repo, "queue", "stop")
+            return
+        time.sleep(3)
+    pytest.fail(f"queued experiments still running after {timeout_s} s")
