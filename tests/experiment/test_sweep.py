@@ -52,7 +52,10 @@ def test_grid_sweep_trains_every_combination_into_one_experiment_and_a_table(
     assert [int(row["job"]) for row in rows] == [0, 1, 2, 3]
     assert {row["run_id"] for row in rows} == {r.info.run_id for r in runs}
     table = (exp_project / "reports/sweeps/grid.md").read_text()
-    assert table.count("| `model=baseline") == 4 and table.count(" * |") == 1
+    assert "Every job: `model=baseline" in table  # shared overrides once, above the table
+    assert table.count("| `model.filters=") == 4 and table.count(" * |") == 1
+    assert {row["overrides"] for row in rows} == {
+        f"model.filters={f} optimizer={o}" for f in ("[4]", "[4,8]") for o in ("adam", "sgd")}
     assert (exp_project / "reports/sweeps/grid.png").stat().st_size > 0
     job = json.loads((exp_project / "multirun/grid/3/model.json").read_text())
     assert (job["optimizer"], job["model"]) == ("sgd", "cnn4-8")

@@ -66,23 +66,33 @@ def collect(sweep_dir: Path) -> list[dict[str, Any]]:
             run_id = json.loads((job_dir / "model" / "run.json").read_text())["run_id"]
         except (OSError, ValueError, KeyError, yaml.YAMLError) as exc:
             raise QuadtravError(job_dir, f"unreadable job result: {exc}") from exc
-        rows.append({**result, "job": int(job_dir.name),
-                     "overrides": " ".join(overrides or []) or "(defaults)", "run_id": run_id})
+        rows.append({**result, "job": int(job_dir.name), "overrides": overrides or [],
+                     "run_id": run_id})
     if not rows:
         raise QuadtravError(sweep_dir, f"no finished job (no */{RESULT_FILE})")
     return rows
 
 
+def split_overrides(rows: list[dict[str, Any]]) -> list[str]:
+    """Turn each row's override list into the text of what sets it apart from the other
+    jobs (the swept values); return the overrides every job shares."""
+    shared = [o for o in rows[0]["overrides"] if all(o in row["overrides"] for row in rows)]
+    for row in rows:
+        row["overrides"] = " ".join(o for o in row["overrides"] if o not in shared) or "-"
+    return shared
+
+
 def write_summary(sweep_dir: Path, reports_dir: Path) -> list[Path]:
     rows = collect(sweep_dir)
+    shared = split_overrides(rows)
     stem = reports_dir / sweep_dir.name
     paths = [stem.with_suffix(".csv"), stem.with_suffix(".md"), stem.with_suffix(".png")]
     write_text(paths[0], table_csv(rows))
-    markdown = table_markdown(sweep_dir, rows)
+    markdown = table_markdown(sweep_dir, rows, shared)
     write_text(paths[1], markdown)
     from quadtrav.figures import save_png
 
-    save_png(figure(sweep_dir.name, rows), paths[2])
+    save_png(figure(sweep_dir.name, rows, shared), paths[2])
     print(markdown)
     return paths
 
@@ -100,7 +110,7 @@ def _pct(value: Any) -> str:
     return f"{100 * value:.1f}%" if isinstance(value, int | float) else "–"
 
 
-def table_markdown(sweep_dir: Path, rows: list[dict[str, Any]]) -> str:
+def table_markdown(sweep_dir: Path, rows: list[dict[str, Any]], shared: list[str]) -> str:
     best = max(rows, key=lambda row: row["best_val_acc"])
     lines = [
         f"# Sweep {sweep_dir.name}",
@@ -108,6 +118,8 @@ def table_markdown(sweep_dir: Path, rows: list[dict[str, Any]]) -> str:
         f"{len(rows)} finished jobs in `{sweep_dir}`; MLflow experiment "
         f"`sweep-{sweep_dir.name}`. Chosen on validation accuracy (*), then scored on the "
         "test set.",
+        "",
+        f"Every job: `{' '.join(shared)}`" if shared else "Every job: the defaults.",
         "",
         "| job | overrides | model | optimizer | train set | val acc. | test acc. | AUC "
         "| FPR | best epoch | wall s |",
@@ -125,23 +137,28 @@ def table_markdown(sweep_dir: Path, rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def figure(title: str, rows: list[dict[str, Any]]) -> Any:
+def figure(title: str, rows: list[dict[str, Any]], shared: list[str]) -> Any:
+    import textwrap
+
     import matplotlib.pyplot as plt
     import numpy as np
 
     labels = [f"{row['job']}: {row['overrides']}" for row in rows]
     y = np.arange(len(rows))
-    fig, ax = plt.subplots(figsize=(9, 1.2 + 0.45 * len(rows)), layout="constrained")
+    fig, ax = plt.subplots(figsize=(9, 1.6 + 0.45 * len(rows)), layout="constrained")
     ax.barh(y - 0.2, [100 * row["best_val_acc"] for row in rows], 0.4, label="validation")
     ax.barh(y + 0.2, [100 * row.get("test_accuracy", float("nan")) for row in rows], 0.4,
             label="test")
     ax.set_yticks(y, labels, fontsize=8)
     ax.invert_yaxis()
-    low = min(100 * min(row["best_val_acc"], row.get("test_accuracy", 1.0)) for row in rows)
-    ax.set_xlim(max(0.0, low - 5.0), 100.0)
+    values = [100 * v for row in rows
+              for v in (row["best_val_acc"], row.get("test_accuracy", float("nan")))
+              if np.isfinite(v)]
+    ax.set_xlim(max(0.0, min(values) - 3.0), min(100.0, max(values) + 2.0))
     ax.set_xlabel("accuracy (%)")
-    ax.set_title(f"sweep {title}")
-    ax.legend(loc="lower right")
+    common = textwrap.fill(f"every job: {' '.join(shared)}", 110) if shared else ""
+    ax.set_title(f"sweep {title}\n{common}".strip(), fontsize=9)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
 
