@@ -1,0 +1,251 @@
+"""The train stage against a real ``mlflow server`` (SQLite backend, proxied artifacts), its
+run read back through the server's REST API only: what the UI's compare view sees."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from quadtrav import tracking
+
+from .train.conftest import synthetic_set
+from .train.conftest import tiny_params as tiny_train_params
+
+HTTP_TIMEOUT_S = 30
+STARTUP_DEADLINE_S = 120
+SEED = 7
+RUN_NAME = f"train-baseline-adadelta-s{SEED}"
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def log_tail(path: Path, chars: int = 4000) -> str:
+    try:
+        return path.read_text(errors="replace")[-chars:]
+    except OSError:
+        return "(no server log)"
+
+
+class Server:
+    """A running ``mlflow server``: its base URL, its artifacts folder and its log."""
+
+    def __init__(self, url: str, artifacts: Path, log: Path):
+        self.url, self.artifacts, self.log = url, artifacts, log
+
+    def request(self, path: str, query: dict[str, Any] | None = None,
+                body: dict[str, Any] | None = None) -> bytes:
+        """GET ``path`` (or POST ``body`` as JSON); fail the test, with the server's answer,
+        on an HTTP error."""
+        url = self.url + path + ("?" + urllib.parse.urlencode(query) if query else "")
+        data = None if body is None else json.dumps(body).encode()
+        headers = {"Content-Type": "application/json"} if data is not None else {}
+        req = urllib.request.Request(url, data=data, headers=headers,
+                                     method="GET" if data is None else "POST")
+        try:
+            with urllib.request.urlopen(req, timeout=HTTP_TIMEOUT_S) as response:
+                return response.read()
+        except urllib.error.HTTPError as error:
+            pytest.fail(f"{req.method} {url}: HTTP {error.code}: "
+                        f"{error.read().decode(errors='replace')[:2000]}")
+
+    def api(self, path: str, query: dict[str, Any] | None = None,
+            body: dict[str, Any] | None = None) -> dict[str, Any]:
+        return json.loads(self.request(path, query, body))
+
+
+@pytest.fixture
+def mlflow_server(tmp_path: Path) -> Iterator[Server]:
+    """``mlflow server`` on a free localhost port, SQLite backend and artifacts under
+    ``tmp_path``, one worker and no job runner (its huey consumers are a handful of extra
+    processes, for features this test does not use); stopped with its whole process group."""
+    root = tmp_path / "server"
+    root.mkdir()
+    artifacts = root / "artifacts"
+    log = root / "server.log"
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    env = {key: value for key, value in os.environ.items() if not key.startswith("MLFLOW_")}
+    env["MLFLOW_SERVER_ENABLE_JOB_EXECUTION"] = "false"
+    command = [sys.executable, "-m", "mlflow", "server",
+               "--backend-store-uri", f"sqlite:///{root / 'mlflow.db'}",
+               "--artifacts-destination", str(artifacts),
+               "--host", "127.0.0.1", "--port", str(port), "--workers", "1"]
+    with open(log, "wb") as log_file:
+        proc = subprocess.Popen(command, cwd=root, env=env, stdin=subprocess.DEVNULL,
+                                stdout=log_file, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+    try:
+        deadline = time.monotonic() + STARTUP_DEADLINE_S
+        while True:
+            if proc.poll() is not None:
+                pytest.fail(f"mlflow server exited with code {proc.returncode} before "
+                            f"answering /health:\n{log_tail(log)}")
+            try:
+                with urllib.request.urlopen(url + "/health", timeout=2) as response:
+                    if response.status == 200:
+                        break
+            except (OSError, urllib.error.URLError):
+                pass
+            if time.monotonic() > deadline:
+                pytest.fail(f"mlflow server did not answer {url}/health within "
+                            f"{STARTUP_DEADLINE_S} s:\n{log_tail(log)}")
+            time.sleep(0.25)
+        yield Server(url, artifacts, log)
+    finally:
+        stop_group(proc)
+
+
+def stop_group(proc: subprocess.Popen, grace_s: float = 15.0) -> None:
+    """SIGTERM the server's process group (the CLI and its uvicorn child), wait for all of
+    it to go, and SIGKILL whatever is left after ``grace_s``."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        end = time.monotonic() + grace_s
+        while time.monotonic() < end:
+            proc.poll()  # reap the CLI, so a zombie does not keep the group alive
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.1)
+        else:
+            continue
+        break
+    proc.wait(timeout=5)
+
+
+@pytest.fixture
+def train_project(tmp_path: Path) -> Path:
+    """params.yaml plus separable train12/val sets (as the train tests' ``project``)."""
+    root = tmp_path / "project"
+    data = root / "data" / "datasets"
+    data.mkdir(parents=True)
+    (root / "params.yaml").write_text(tiny_train_params())
+    synthetic_set(800, seed=1, name="train12").save(data / "train12.npz")
+    synthetic_set(300, seed=2, name="val").save(data / "val.npz")
+    return root
+
+
+def as_dict(entries: list[dict[str, Any]], value: str = "value") -> dict[str, Any]:
+    return {entry["key"]: entry[value] for entry in entries}
+
+
+# a server start (~10-17 s) plus a training subprocess (~11-15 s): 22-34 s on 2 cores
+@pytest.mark.slow
+def test_train_run_read_back_through_the_rest_api(mlflow_server: Server, train_project: Path):
+    env = {**os.environ, tracking.ENV_URI: mlflow_server.url}
+    result = subprocess.run(
+        [sys.executable, "-m", "quadtrav.train", "--model", "baseline", f"train.seed={SEED}"],
+        cwd=train_project, env=env, capture_output=True, text=True, timeout=600,
+    )
+    assert result.returncode == 0, (result.stdout[-3000:] + result.stderr[-3000:]
+                                    + "\nserver log:\n" + log_tail(mlflow_server.log))
+    run_id = json.loads((train_project / "data/models/baseline/run.json").read_text())["run_id"]
+    metrics_file = json.loads((train_project / "reports/train/baseline.json").read_text())
+    with open(train_project / "reports/train/baseline_curves.csv") as handle:
+        curves = list(csv.DictReader(handle))
+
+    # the run: name, status, tags, params, summary metrics
+    run = mlflow_server.api("/api/2.0/mlflow/runs/get", {"run_id": run_id})["run"]
+    info, data = run["info"], run["data"]
+    assert info["run_id"] == run_id
+    assert info["run_name"] == RUN_NAME
+    assert info["status"] == "FINISHED"
+    tags = as_dict(data["tags"])
+    expected = {"mlflow.runName": RUN_NAME, "stage": "train", "model": "baseline",
+                "optimizer": "adadelta", "seed": str(SEED), "train_set": "train12",
+                "val_set": "val"}
+    assert {key: tags.get(key) for key in expected} == expected, tags
+    assert re.fullmatch(r"[0-9a-f]{64}", tags.get("dataset_hash", "")), tags
+    assert re.fullmatch(r"[0-9a-f]{40}(-dirty)?|unknown", tags.get("git_commit", "")), tags
+    # the commit the stage sees from where it ran (-dirty may differ: others edit files)
+    commit = subprocess.run(
+        [sys.executable, "-c", "from quadtrav import tracking; print(tracking.git_commit())"],
+        cwd=train_project, env=env, capture_output=True, text=True, check=True, timeout=60,
+    ).stdout.strip()
+    assert tags["git_commit"].split("-")[0] == commit.split("-")[0]
+    params = as_dict(data["params"])
+    expected = {"model.filters": "[5, 5, 5]", "models.baseline.filters": "[5, 5, 5]",
+                "model.optimizer.name": "adadelta", "model.train_set": "train12",
+                "train.seed": str(SEED)}
+    assert {key: params.get(key) for key in expected} == expected
+    assert params.get("terrain.size_m")  # the whole resolved config
+    metrics = as_dict(data["metrics"])
+    assert 0.0 <= metrics["best_val_acc"] <= 1.0
+    assert metrics["best_val_acc"] == pytest.approx(metrics_file["best_val_acc"], abs=1e-9)
+    assert metrics["epochs_run"] == metrics_file["epochs_run"] == len(curves)
+    assert metrics["epochs_to_best"] == metrics_file["best_epoch"]
+
+    # per-epoch history, step = epoch, as in the curves file
+    for key in ("val_acc", "train_loss"):
+        history = mlflow_server.api("/api/2.0/mlflow/metrics/get-history",
+                                    {"run_id": run_id, "metric_key": key})["metrics"]
+        history.sort(key=lambda m: m["step"])
+        assert [m["step"] for m in history] == [int(row["epoch"]) for row in curves], key
+        assert [m["value"] for m in history] == pytest.approx(
+            [float(row[key]) for row in curves], abs=1e-6), key
+    val_acc = mlflow_server.api("/api/2.0/mlflow/metrics/get-history",
+                                {"run_id": run_id, "metric_key": "val_acc"})["metrics"]
+    assert max(m["value"] for m in val_acc) == pytest.approx(metrics["best_val_acc"], abs=1e-6)
+
+    # the experiment
+    experiment = mlflow_server.api("/api/2.0/mlflow/experiments/get",
+                                   {"experiment_id": info["experiment_id"]})["experiment"]
+    assert experiment["name"] == tracking.DEFAULT_EXPERIMENT
+    assert experiment["lifecycle_stage"] == "active"
+
+    # artifacts: proxied by the server into --artifacts-destination
+    assert info["artifact_uri"].startswith("mlflow-artifacts:/"), info["artifact_uri"]
+    listed = mlflow_server.api("/api/2.0/mlflow/artifacts/list", {"run_id": run_id})
+    top = {f["path"]: f for f in listed.get("files", [])}
+    assert top.keys() >= {"checkpoint", "baseline_curves.csv", "baseline.json"}, top
+    assert top["checkpoint"]["is_dir"]
+    listed = mlflow_server.api("/api/2.0/mlflow/artifacts/list",
+                               {"run_id": run_id, "path": "checkpoint"})
+    local_ckpt = (train_project / "data/models/baseline/best.ckpt").read_bytes()
+    assert [(f["path"], int(f["file_size"])) for f in listed["files"]] == \
+        [("checkpoint/best.ckpt", len(local_ckpt))]
+    relative = info["artifact_uri"].removeprefix("mlflow-artifacts:").lstrip("/")
+    proxied = mlflow_server.request(
+        f"/api/2.0/mlflow-artifacts/artifacts/{relative}/checkpoint/best.ckpt")
+    assert proxied == local_ckpt
+    via_ui = mlflow_server.request("/get-artifact",
+                                   {"run_uuid": run_id, "path": "checkpoint/best.ckpt"})
+    assert via_ui == local_ckpt
+    assert (mlflow_server.artifacts / relative / "checkpoint" / "best.ckpt").read_bytes() == \
+        local_ckpt
+    curves_artifact = mlflow_server.request("/get-artifact",
+                                            {"run_uuid": run_id, "path": "baseline_curves.csv"})
+    assert curves_artifact == (train_project / "reports/train/baseline_curves.csv").read_bytes()
+
+    # search, as the compare view does: by tag, exactly this run
+    found = mlflow_server.api("/api/2.0/mlflow/runs/search", body={
+        "experiment_ids": [info["experiment_id"]], "filter": "tags.model = 'baseline'",
+    }).get("runs", [])
+    assert [r["info"]["run_id"] for r in found] == [run_id]
+    none = mlflow_server.api("/api/2.0/mlflow/runs/search", body={
+        "experiment_ids": [info["experiment_id"]], "filter": "tags.model = 'improved'",
+    })
+    assert none.get("runs", []) == []
