@@ -6,7 +6,8 @@ STAMP := $(VENV)/.installed-from-lock
 PIP_VERSION := 25.3
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup repro test test-fast lint bench params lock ui render-deps envelope clean-venv
+.PHONY: setup repro test test-fast lint regression regression-update bench params lock ui \
+	render-deps envelope clean-venv
 
 setup: $(STAMP)
 
@@ -31,6 +32,12 @@ test-fast: $(STAMP)  ## the tests without the slow end-to-end ones
 
 lint: $(STAMP)
 	$(PYTHON) -m ruff check src tests benchmarks
+
+regression: $(STAMP)  ## the pipeline on conf/profile/ci.yaml in build/regression, checked against .ci/
+	$(PYTHON) -m quadtrav.regression run
+
+regression-update: $(STAMP)  ## the same, then rewrite .ci/reference_metrics.json (on purpose; commit why)
+	$(PYTHON) -m quadtrav.regression run --update
 
 bench: $(STAMP)  ## speed benchmarks, printed as ratios against in-run references
 	$(PYTHON) benchmarks/bench_terrain.py

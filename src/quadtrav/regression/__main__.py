@@ -1,0 +1,3 @@
+from quadtrav.regression.cli import main
+
+main()
