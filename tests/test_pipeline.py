@@ -128,8 +128,8 @@ def as_conf_profile(repo: Path) -> None:
     profile.parent.mkdir(exist_ok=True)
     profile.write_text("# @package _global_\n" + OmegaConf.to_yaml(params))
     config = repo / "conf/config.yaml"
-    config.write_text(config.read_text().replace("  - _self_\n", "  - profile: tiny_test\n"
-                                                 "  - _self_\n", 1))
+    config.write_text(config.read_text().replace(  # before the overrides, which end the list
+        "  - experiment: default\n", "  - experiment: default\n  - profile: tiny_test\n", 1))
     assert params_text(compose(root=repo)) == (repo / "params.yaml").read_text()
 
 

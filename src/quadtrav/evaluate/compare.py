@@ -4,8 +4,8 @@
 
 Every seed's checkpoint of every ablation cell (``data/ablation/<cell>/s<seed>/best.ckpt``)
 is evaluated on the test set (cached in ``data/comparison/<cell>-s<seed>.json`` by the
-checkpoint's and test set's hashes, so rebuilding the report re-evaluates only what
-changed). Writes:
+checkpoint's, the test set's and the inference code's hashes, so rebuilding the report
+re-evaluates only what changed). Writes:
 
 - ``reports/comparison.md``: the paper's Table 1 beside our headline models
   (``reports/metrics/<name>.json`` from the ``evaluate`` stage) and the matching grid cells;
@@ -31,6 +31,7 @@ from quadtrav.atomic import write_json, write_text
 from quadtrav.config import load_params, run_stage
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
+from quadtrav.evaluate.inference_code import inference_code_sha256
 from quadtrav.evaluate.metrics import classification_metrics
 from quadtrav.evaluate.stage import DATA_DIR, GEOMETRIC, METRICS_DIR, load_set
 
@@ -58,6 +59,7 @@ def seed_results(cell: str, seed: int, ablation_dir: Path, cache_dir: Path, test
         if not path.is_file():
             raise QuadtravError(path, f"missing (run `dvc repro ablation@{cell}`)")
     key = {"checkpoint": _sha256(checkpoint), "training": _sha256(train_file),
+           "code": inference_code_sha256(),
            "test": test_sha, "threshold": threshold}
     cache = cache_dir / f"{cell}-s{seed}.json"
     if cache.is_file():

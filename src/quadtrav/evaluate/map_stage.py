@@ -11,8 +11,8 @@ traversability_map`, batched). Writes ``data/maps/<classifier>/<terrain>.npz`` (
 classifier's minimum over headings, with the test set's labeled rollout samples on top.
 
 Each map records a fingerprint of what it was computed from (heightmap, classifier file,
-patch geometry, map settings); a map whose fingerprint matches is kept, so an interrupted
-stage (``data/maps`` persists) resumes where it stopped.
+patch geometry, map settings, the inference code); a map whose fingerprint matches is
+kept, so an interrupted stage (``data/maps`` persists) resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from quadtrav.config import as_dict, load_params, run_stage, section
 from quadtrav.dataset.config import DatasetConfig, PatchConfig
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import MapsConfig, evaluate_config
+from quadtrav.evaluate.inference_code import inference_code_sha256
 from quadtrav.evaluate.maps import TraversabilityMap, traversability_map
 from quadtrav.evaluate.stage import (
     DATA_DIR,
@@ -79,7 +80,8 @@ def load_classifier(name: str, path: Path, patch: PatchConfig) -> Any:
 def fingerprint(heightmap_file: Path, classifier_file: Path, patch: PatchConfig,
                 maps: MapsConfig) -> str:
     parts = {"heightmap": sha256(heightmap_file), "classifier": sha256(classifier_file),
-             "patch": as_dict(patch), "headings": maps.headings, "stride": maps.stride}
+             "patch": as_dict(patch), "headings": maps.headings, "stride": maps.stride,
+             "code": inference_code_sha256("evaluate/maps.py")}
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
 
 
