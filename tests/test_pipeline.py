@@ -124,6 +124,8 @@ def as_conf_profile(repo: Path) -> None:
     params = OmegaConf.load(repo / "params.yaml")
     for key in ("model", "optimizer"):
         params.pop(key)
+    # a merge cannot drop the default grid's cells: the tiny grid replaces the group's file
+    (repo / "conf/ablation/default.yaml").write_text(OmegaConf.to_yaml(params.pop("ablation")))
     profile = repo / "conf/profile/tiny_test.yaml"
     profile.parent.mkdir(exist_ok=True)
     profile.write_text("# @package _global_\n" + OmegaConf.to_yaml(params))
