@@ -110,7 +110,9 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
         metrics = run["data"]["metrics"]["reports/experiment.json"]["data"]
         assert metrics["optimizer"] == "sgd" and 0.0 <= metrics["test_accuracy"] <= 1.0
         models.add(metrics["model"])
-    assert models == {"baseline", "improved"}
+    # the tiny config's models.* differ from conf/model/ (train_set, dropout), so the labels
+    # name the experiments' architectures by their filters (quadtrav.experiment.run)
+    assert models == {"cnn5-5-5", "cnn32-64-128"}
     client = MlflowClient(tracking_uri=isolated_mlflow)
     runs = client.search_runs([client.get_experiment_by_name("quadtrav").experiment_id],
                               "tags.experiment = '1' and tags.optimizer = 'sgd'")
