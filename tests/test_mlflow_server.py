@@ -23,7 +23,7 @@ import pytest
 
 from quadtrav import tracking
 
-from .train.conftest import synthetic_set
+from .train.conftest import TRAIN_SETS, synthetic_project
 from .train.conftest import tiny_params as tiny_train_params
 
 HTTP_TIMEOUT_S = 30
@@ -139,13 +139,7 @@ def stop_group(proc: subprocess.Popen, grace_s: float = 15.0) -> None:
 @pytest.fixture
 def train_project(tmp_path: Path) -> Path:
     """params.yaml plus separable train12/val sets (as the train tests' ``project``)."""
-    root = tmp_path / "project"
-    data = root / "data" / "datasets"
-    data.mkdir(parents=True)
-    (root / "params.yaml").write_text(tiny_train_params())
-    synthetic_set(800, seed=1, name="train12").save(data / "train12.npz")
-    synthetic_set(300, seed=2, name="val").save(data / "val.npz")
-    return root
+    return synthetic_project(tmp_path / "project", tiny_train_params(), TRAIN_SETS)
 
 
 def as_dict(entries: list[dict[str, Any]], value: str = "value") -> dict[str, Any]:

@@ -8,7 +8,7 @@ import pytest
 
 from quadtrav.config import compose, params_text
 
-from ..train.conftest import PATCH, synthetic_set
+from ..train.conftest import PATCH, synthetic_project
 
 # the same settings as Hydra overrides (the sweep app composes conf/) and in params.yaml
 TINY = ["model=baseline", f"dataset.patch.size={PATCH}", "experiment.max_samples=2400",
@@ -22,13 +22,7 @@ def tiny_params(*extra: str) -> str:
 
 @pytest.fixture
 def exp_project(tmp_path: Path) -> Path:
-    root = tmp_path / "project"
-    data = root / "data" / "datasets"
-    data.mkdir(parents=True)
-    (root / "params.yaml").write_text(tiny_params())
-    synthetic_set(600, seed=1, name="train12").save(data / "train12.npz")
-    synthetic_set(300, seed=2, name="val").save(data / "val.npz")
-    synthetic_set(400, seed=3, name="test").save(data / "test.npz")
-    return root
+    return synthetic_project(tmp_path / "project", tiny_params(),
+                             {"train12": (600, 1), "val": (300, 2), "test": (400, 3)})
 
 

@@ -46,13 +46,22 @@ def tiny_params(**train) -> str:
     return params_text(cfg)
 
 
-@pytest.fixture
-def project(tmp_path: Path) -> Path:
-    """params.yaml plus separable train12/train60/val sets (train12 and val at 16 x 16)."""
-    root = tmp_path / "project"
+TRAIN_SETS = {"train12": (800, 1), "val": (300, 2)}
+"""The train tests' synthetic sets: name -> (patches, seed)."""
+
+
+def synthetic_project(root: Path, params: str, sets: dict[str, tuple[int, int]]) -> Path:
+    """``root`` holding ``params`` as params.yaml and, in data/datasets/, a separable
+    synthetic set per ``name: (patches, seed)``."""
     data = root / "data" / "datasets"
     data.mkdir(parents=True)
-    (root / "params.yaml").write_text(tiny_params())
-    synthetic_set(800, seed=1, name="train12").save(data / "train12.npz")
-    synthetic_set(300, seed=2, name="val").save(data / "val.npz")
+    (root / "params.yaml").write_text(params)
+    for name, (n, seed) in sets.items():
+        synthetic_set(n, seed=seed, name=name).save(data / f"{name}.npz")
     return root
+
+
+@pytest.fixture
+def project(tmp_path: Path) -> Path:
+    """params.yaml plus separable train12/val sets at 16 x 16."""
+    return synthetic_project(tmp_path / "project", tiny_params(), TRAIN_SETS)

@@ -50,7 +50,7 @@ def _sha256(path: Path) -> str:
 
 
 def seed_results(cell: str, seed: int, ablation_dir: Path, cache_dir: Path, test: Any,
-                 test_sha: str, threshold: float) -> dict[str, Any]:
+                 test_sha: str, code_sha: str, threshold: float) -> dict[str, Any]:
     """Test metrics (cached) and training figures of one trained seed of a cell."""
     seed_dir = ablation_dir / cell
     checkpoint = seed_dir / f"s{seed}" / "best.ckpt"
@@ -59,7 +59,7 @@ def seed_results(cell: str, seed: int, ablation_dir: Path, cache_dir: Path, test
         if not path.is_file():
             raise QuadtravError(path, f"missing (run `dvc repro ablation@{cell}`)")
     key = {"checkpoint": _sha256(checkpoint), "training": _sha256(train_file),
-           "code": inference_code_sha256(),
+           "code": code_sha,
            "test": test_sha, "threshold": threshold}
     cache = cache_dir / f"{cell}-s{seed}.json"
     if cache.is_file():
@@ -142,6 +142,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     test_file = data_dir / f"{cfg.test_set}.npz"
     test = load_set(test_file)
     test_sha = _sha256(test_file)
+    code_sha = inference_code_sha256()
     headline = {}
     for name in [GEOMETRIC, *cfg.models]:
         path = metrics_dir / f"{name}.json"
@@ -153,7 +154,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     summary: dict[str, Any] = {}
     for cell in ablation.cells:
         per_seed[cell] = {f"s{seed}": seed_results(cell, seed, ablation_dir, cache_dir, test,
-                                                   test_sha, cfg.threshold)
+                                                   test_sha, code_sha, cfg.threshold)
                           for seed in ablation.seeds}
         summary[cell] = {"seeds": len(ablation.seeds),
                          **summarise(list(per_seed[cell].values()))}

@@ -78,10 +78,10 @@ def load_classifier(name: str, path: Path, patch: PatchConfig) -> Any:
 
 
 def fingerprint(heightmap_file: Path, classifier_file: Path, patch: PatchConfig,
-                maps: MapsConfig) -> str:
+                maps: MapsConfig, code_sha: str) -> str:
     parts = {"heightmap": sha256(heightmap_file), "classifier": sha256(classifier_file),
              "patch": as_dict(patch), "headings": maps.headings, "stride": maps.stride,
-             "code": inference_code_sha256("evaluate/maps.py")}
+             "code": code_sha}
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
 
 
@@ -126,6 +126,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     from quadtrav.evaluate.map_figure import map_figure, truth_from_dataset
     from quadtrav.figures import save_png
 
+    code_sha = inference_code_sha256("evaluate/maps.py")
     loaded_classifiers: dict[str, Any] = {}
     computed = kept = 0
     started = time.perf_counter()
@@ -135,7 +136,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         maps = []
         for name, classifier_file in files.items():
             out = maps_dir / name / heightmap_file.name
-            wanted = fingerprint(heightmap_file, classifier_file, patch, cfg.maps)
+            wanted = fingerprint(heightmap_file, classifier_file, patch, cfg.maps, code_sha)
             tmap = _kept(out, wanted)
             if tmap is None:
                 if name not in loaded_classifiers:

@@ -26,15 +26,13 @@ computed, each atomically.
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from quadtrav import tracking
-from quadtrav.atomic import write_bytes, write_json, write_text
+from quadtrav.atomic import write_bytes, write_csv, write_json
 from quadtrav.config import load_params, run_stage, section
 from quadtrav.dataset.config import DatasetConfig, PatchConfig
 from quadtrav.dataset.records import PatchSet
@@ -127,15 +125,12 @@ def _rounded(groups: dict[str, dict[str, float]]) -> dict[str, dict[str, float |
     return {name: {key: _round(v) for key, v in row.items()} for name, row in groups.items()}
 
 
-def confusion_csv(label: np.ndarray, pred: np.ndarray) -> str:
+def write_confusion_csv(path: Path, label: np.ndarray, pred: np.ndarray) -> None:
     """``actual,predicted`` per sample, classes by name (DVC's confusion template)."""
     from quadtrav.evaluate.figures import CLASS_NAMES
 
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(("actual", "predicted"))
-    writer.writerows((CLASS_NAMES[a], CLASS_NAMES[p]) for a, p in zip(label, pred, strict=True))
-    return buffer.getvalue()
+    write_csv(path, ("actual", "predicted"),
+              ((CLASS_NAMES[a], CLASS_NAMES[p]) for a, p in zip(label, pred, strict=True)))
 
 
 def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
@@ -175,7 +170,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         meta={"set": cfg.test_set, "classifiers": list(probs)}))
     for name, row in results.items():
         pred = (probs[name] >= cfg.threshold).astype(np.int64)
-        write_text(eval_dir / "confusion" / f"{name}.csv", confusion_csv(label, pred))
+        write_confusion_csv(eval_dir / "confusion" / f"{name}.csv", label, pred)
         counts = confusion(label, pred)
         save_png(confusion_figure(counts, f"{name} on the {cfg.test_set} terrains: accuracy "
                                           f"{row['accuracy']:.1%}, FPR {row['fpr']:.1%}"),

@@ -12,8 +12,6 @@ validation accuracy (what selects: the best is starred) and test figures.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 from pathlib import Path
 from typing import Any
@@ -22,7 +20,7 @@ import yaml
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-from quadtrav.atomic import write_text
+from quadtrav.atomic import write_csv, write_text
 from quadtrav.errors import QuadtravError, run_main
 
 RESULT_FILE = "model.json"
@@ -87,7 +85,7 @@ def write_summary(sweep_dir: Path, reports_dir: Path) -> list[Path]:
     shared = split_overrides(rows)
     stem = reports_dir / sweep_dir.name
     paths = [stem.with_suffix(".csv"), stem.with_suffix(".md"), stem.with_suffix(".png")]
-    write_text(paths[0], table_csv(rows))
+    write_csv(paths[0], COLUMNS, ([row.get(column, "") for column in COLUMNS] for row in rows))
     markdown = table_markdown(sweep_dir, rows, shared)
     write_text(paths[1], markdown)
     from quadtrav.figures import save_png
@@ -95,15 +93,6 @@ def write_summary(sweep_dir: Path, reports_dir: Path) -> list[Path]:
     save_png(figure(sweep_dir.name, rows, shared), paths[2])
     print(markdown)
     return paths
-
-
-def table_csv(rows: list[dict[str, Any]]) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(COLUMNS)
-    for row in rows:
-        writer.writerow([row.get(column, "") for column in COLUMNS])
-    return buffer.getvalue()
 
 
 def _pct(value: Any) -> str:

@@ -32,9 +32,7 @@ the curves and the metrics file.
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import warnings
 from pathlib import Path
 from typing import Any
@@ -42,7 +40,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from quadtrav import tracking
-from quadtrav.atomic import write_json, write_text
+from quadtrav.atomic import write_csv, write_json
 from quadtrav.config import as_dict, flatten, load_config, stage_parser
 from quadtrav.errors import QuadtravError, run_main
 from quadtrav.train.config import ModelConfig, TrainConfig, model_config, train_config
@@ -193,7 +191,7 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
         write_json(models_dir / name / "run.json", {"run_id": mlflow_run.info.run_id})
         metrics_file = reports_dir / f"{name}.json"
         curves_file = reports_dir / f"{name}_curves.csv"
-        write_text(curves_file, curves_csv(recorder.rows))
+        write_curves_csv(curves_file, recorder.rows)
         write_json(metrics_file, metrics)
 
         import mlflow
@@ -209,13 +207,9 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
     return metrics
 
 
-def curves_csv(rows: list[dict[str, float]]) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(CURVE_COLUMNS)
-    for row in rows:
-        writer.writerow([row["epoch"]] + [f"{row[key]:.6f}" for key in CURVE_COLUMNS[1:]])
-    return buffer.getvalue()
+def write_curves_csv(path: Path, rows: list[dict[str, float]]) -> None:
+    write_csv(path, CURVE_COLUMNS, ([row["epoch"]] + [f"{row[key]:.6f}" for key in
+                                                      CURVE_COLUMNS[1:]] for row in rows))
 
 
 def main(argv: list[str] | None = None) -> None:
