@@ -2,6 +2,7 @@
 
     python -m quadtrav.regression run [--workdir build/regression] [--update]
     python -m quadtrav.regression check [--workdir build/regression] [--update]
+    python -m quadtrav.regression spread [--seeds 0 1 2 3] [--workdir build/spread]
 
 ``run`` mirrors this checkout into the work directory (keeping its own data/, DVC cache,
 dvc.lock and MLflow store, so an unchanged checkout reruns nothing), composes conf/ with
@@ -23,6 +24,7 @@ from pathlib import Path
 from quadtrav.config import PARAMS_FILE
 from quadtrav.errors import QuadtravError, run_main
 from quadtrav.paths import project_root
+from quadtrav.regression import spread
 from quadtrav.regression import workdir as work
 from quadtrav.regression.checks import TABLE_FILE, evaluate, write_outputs
 from quadtrav.regression.policy import POLICY_FILE, Policy, load_policy
@@ -33,6 +35,7 @@ from quadtrav.regression.reference import (
     now,
     write_references,
 )
+from quadtrav.regression.spread import SPREAD_DIR
 
 EXIT_FAILED = 1
 PROG = "python -m quadtrav.regression"
@@ -54,6 +57,16 @@ def parser() -> argparse.ArgumentParser:
                          help=f"reference metrics (default: <checkout>/{REFERENCE_FILE})")
         sub.add_argument("--update", action="store_true",
                          help="rewrite the reference metrics from the measured ones, on purpose")
+    spread_help = "the profile with several seeds: how far each checked metric moves by chance"
+    sub = commands.add_parser("spread", help=spread_help, description=spread_help)
+    sub.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3],
+                     help="seeds of the rollouts and of training (0: the profile as is)")
+    sub.add_argument("--workdir", type=Path, default=None,
+                     help=f"one work directory per seed under it (default: <checkout>/"
+                          f"{SPREAD_DIR})")
+    sub.add_argument("--policy", type=Path, default=None,
+                     help=f"the checks whose metrics are read (default: <checkout>/"
+                          f"{POLICY_FILE})")
     return top
 
 
@@ -62,8 +75,13 @@ def main(argv: list[str] | None = None) -> None:
     root = project_root()
     workdir = args.workdir or root / work.WORK_DIR
     policy_file = args.policy or root / POLICY_FILE
-    reference_file = args.reference or root / REFERENCE_FILE
     outcome: list[bool] = []
+
+    if args.command == "spread":
+        run_main(lambda: spread.run(root, args.workdir or root / SPREAD_DIR,
+                                    load_policy(policy_file), args.seeds))
+        return
+    reference_file = args.reference or root / REFERENCE_FILE
 
     def go() -> None:
         policy = load_policy(policy_file)

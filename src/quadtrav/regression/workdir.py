@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -104,15 +105,16 @@ def make_repo(workdir: Path, message: str) -> None:
          "commit", "-q", "--no-verify", "-m", message)
 
 
-def write_profile_params(workdir: Path, profile: str) -> Path:
-    """Compose the work directory's conf/ with ``+profile=<profile>`` into its params.yaml."""
+def write_profile_params(workdir: Path, profile: str, overrides: Sequence[str] = ()) -> Path:
+    """Compose the work directory's conf/ with ``+profile=<profile>`` (and ``overrides``)
+    into its params.yaml."""
     path = workdir / PARAMS_FILE
-    write_text(path, profile_params(workdir, profile))
+    write_text(path, profile_params(workdir, profile, overrides))
     return path
 
 
-def profile_params(root: Path, profile: str) -> str:
-    return params_text(compose([f"+profile={profile}"], root))
+def profile_params(root: Path, profile: str, overrides: Sequence[str] = ()) -> str:
+    return params_text(compose([f"+profile={profile}", *overrides], root))
 
 
 def environment(workdir: Path) -> dict[str, str]:
