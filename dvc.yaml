@@ -6,8 +6,22 @@ stages:
   terrain:
     cmd: python -m quadtrav.terrain
     deps:
-      - src/quadtrav/terrain
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
       - src/quadtrav/heightmap.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/terrain/__init__.py
+      - src/quadtrav/terrain/__main__.py
+      - src/quadtrav/terrain/families.py
+      - src/quadtrav/terrain/figure.py
+      - src/quadtrav/terrain/generate.py
+      - src/quadtrav/terrain/metrics.py
+      - src/quadtrav/terrain/stage.py
     params:
       - terrain
     outs:
@@ -22,12 +36,25 @@ stages:
     cmd: python -m quadtrav.rollouts
     deps:
       - data/terrains
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/heightmap.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
       - src/quadtrav/robot
+      - src/quadtrav/rollouts/__init__.py
+      - src/quadtrav/rollouts/__main__.py
       - src/quadtrav/rollouts/config.py
       - src/quadtrav/rollouts/figure.py
       - src/quadtrav/rollouts/records.py
       - src/quadtrav/rollouts/stage.py
       - src/quadtrav/rollouts/trials.py
+      - src/quadtrav/terrain/__init__.py
+      - src/quadtrav/terrain/figure.py
     params:
       - robot
       - rollouts
@@ -45,7 +72,25 @@ stages:
     deps:
       - data/terrains
       - data/rollouts
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/heightmap.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
       - src/quadtrav/dataset
+      - src/quadtrav/robot
+      - src/quadtrav/rollouts/__init__.py
+      - src/quadtrav/rollouts/config.py
+      - src/quadtrav/rollouts/figure.py
+      - src/quadtrav/rollouts/records.py
+      - src/quadtrav/rollouts/stage.py
+      - src/quadtrav/rollouts/trials.py
+      - src/quadtrav/terrain/__init__.py
+      - src/quadtrav/terrain/figure.py
     params:
       - dataset
       - robot           # the flat-ground calibration walks the same robot
@@ -67,6 +112,28 @@ stages:
       cmd: python -m quadtrav.train --model ${item}
       deps:
         - data/datasets
+        - src/quadtrav/__init__.py
+        - src/quadtrav/atomic.py
+        - src/quadtrav/config.py
+        - src/quadtrav/errors.py
+        - src/quadtrav/figures.py
+        - src/quadtrav/npz.py
+        - src/quadtrav/paths.py
+        - src/quadtrav/tracking.py
+        - src/quadtrav/dataset/__init__.py
+        - src/quadtrav/dataset/config.py
+        - src/quadtrav/dataset/records.py
+        - src/quadtrav/evaluate/__init__.py
+        - src/quadtrav/evaluate/classifiers.py
+        - src/quadtrav/evaluate/config.py
+        - src/quadtrav/evaluate/figures.py
+        - src/quadtrav/evaluate/geometric.py
+        - src/quadtrav/evaluate/metrics.py
+        - src/quadtrav/evaluate/stage.py
+        - src/quadtrav/experiment/__init__.py
+        - src/quadtrav/experiment/app.py
+        - src/quadtrav/experiment/config.py
+        - src/quadtrav/experiment/run.py
         - src/quadtrav/train
       params:
         - models.${item}
@@ -85,10 +152,38 @@ stages:
     cmd: python -m quadtrav.experiment
     deps:
       - data/datasets
-      - src/quadtrav/experiment
-      - src/quadtrav/train
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/evaluate/__init__.py
       - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/config.py
+      - src/quadtrav/evaluate/figures.py
+      - src/quadtrav/evaluate/geometric.py
       - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/experiment/__init__.py
+      - src/quadtrav/experiment/__main__.py
+      - src/quadtrav/experiment/config.py
+      - src/quadtrav/experiment/run.py
+      - src/quadtrav/experiment/stage.py
+      - src/quadtrav/train/__init__.py
+      - src/quadtrav/train/callbacks.py
+      - src/quadtrav/train/checkpoint.py
+      - src/quadtrav/train/config.py
+      - src/quadtrav/train/data.py
+      - src/quadtrav/train/model.py
+      - src/quadtrav/train/module.py
+      - src/quadtrav/train/patches.py
+      - src/quadtrav/train/stage.py
     params:
       - model
       - optimizer
@@ -111,8 +206,25 @@ stages:
       cmd: python -m quadtrav.ablation --cell ${key}
       deps:
         - data/datasets
-        - src/quadtrav/train
+        - src/quadtrav/__init__.py
+        - src/quadtrav/atomic.py
+        - src/quadtrav/config.py
+        - src/quadtrav/errors.py
+        - src/quadtrav/npz.py
+        - src/quadtrav/paths.py
+        - src/quadtrav/tracking.py
         - src/quadtrav/ablation
+        - src/quadtrav/dataset/__init__.py
+        - src/quadtrav/dataset/records.py
+        - src/quadtrav/train/__init__.py
+        - src/quadtrav/train/callbacks.py
+        - src/quadtrav/train/checkpoint.py
+        - src/quadtrav/train/config.py
+        - src/quadtrav/train/data.py
+        - src/quadtrav/train/model.py
+        - src/quadtrav/train/module.py
+        - src/quadtrav/train/patches.py
+        - src/quadtrav/train/stage.py
       params:
         - ablation.seeds
         - ablation.max_samples
@@ -133,12 +245,29 @@ stages:
     deps:
       - data/datasets
       - data/models
-      - src/quadtrav/evaluate/stage.py
-      - src/quadtrav/evaluate/metrics.py
-      - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/evaluate/__init__.py
+      - src/quadtrav/evaluate/__main__.py
       - src/quadtrav/evaluate/classifiers.py
-      - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/config.py
+      - src/quadtrav/evaluate/figures.py
+      - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/train/__init__.py
+      - src/quadtrav/train/checkpoint.py
+      - src/quadtrav/train/config.py
+      - src/quadtrav/train/model.py
     params:
       - evaluate.test_set
       - evaluate.models
@@ -168,13 +297,37 @@ stages:
       - data/datasets
       - data/models
       - data/evaluation/geometric.json
-      - src/quadtrav/evaluate/map_stage.py
-      - src/quadtrav/evaluate/stage.py
-      - src/quadtrav/evaluate/maps.py
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/heightmap.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/labels.py
       - src/quadtrav/dataset/patches.py
-      - src/quadtrav/evaluate/map_figure.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/evaluate/__init__.py
       - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/config.py
+      - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/evaluate/inference_code.py
+      - src/quadtrav/evaluate/map_figure.py
+      - src/quadtrav/evaluate/map_stage.py
+      - src/quadtrav/evaluate/maps.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/rollouts/__init__.py
+      - src/quadtrav/rollouts/records.py
+      - src/quadtrav/train/__init__.py
+      - src/quadtrav/train/checkpoint.py
+      - src/quadtrav/train/config.py
+      - src/quadtrav/train/model.py
     params:
       - evaluate.test_set
       - evaluate.models
@@ -192,11 +345,32 @@ stages:
       - data/datasets
       - data/ablation
       - reports/metrics
-      - src/quadtrav/evaluate/compare.py
-      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/ablation/__init__.py
+      - src/quadtrav/ablation/config.py
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/evaluate/__init__.py
       - src/quadtrav/evaluate/classifiers.py
-      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/compare.py
+      - src/quadtrav/evaluate/config.py
       - src/quadtrav/evaluate/figures.py
+      - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/evaluate/inference_code.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/train/__init__.py
+      - src/quadtrav/train/checkpoint.py
+      - src/quadtrav/train/config.py
+      - src/quadtrav/train/model.py
     params:
       - evaluate.test_set
       - evaluate.models
@@ -219,10 +393,36 @@ stages:
     deps:
       - data/terrains
       - data/maps
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/heightmap.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/patches.py
+      - src/quadtrav/evaluate/__init__.py
+      - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/evaluate/maps.py
       - src/quadtrav/navigate
       - src/quadtrav/robot
-      - src/quadtrav/evaluate/maps.py
+      - src/quadtrav/rollouts/__init__.py
+      - src/quadtrav/rollouts/config.py
+      - src/quadtrav/rollouts/figure.py
+      - src/quadtrav/rollouts/records.py
+      - src/quadtrav/rollouts/stage.py
       - src/quadtrav/rollouts/trials.py
+      - src/quadtrav/terrain/__init__.py
+      - src/quadtrav/terrain/figure.py
+      - src/quadtrav/train/__init__.py
+      - src/quadtrav/train/checkpoint.py
+      - src/quadtrav/train/config.py
+      - src/quadtrav/train/model.py
     params:
       - navigate
       - dwa

@@ -1,0 +1,100 @@
+"""dvc.yaml's code deps follow one rule: each stage lists exactly the import closure of the
+module its command runs (quadtrav.fingerprint), so DVC reruns a stage whenever code it runs
+changes, and never for code it does not run."""
+
+from __future__ import annotations
+
+import shlex
+from pathlib import Path
+
+import pytest
+import yaml
+
+from quadtrav.fingerprint import (
+    closure_files,
+    code_sha256,
+    dependency_paths,
+    entry_module,
+    import_closure,
+)
+
+from .conftest import ROOT
+
+PACKAGE_DEPS = "src/quadtrav"
+
+
+def stages() -> dict[str, dict]:
+    """Each stage of dvc.yaml (a foreach stage by its ``do`` body)."""
+    raw = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    return {name: stage.get("do", stage) for name, stage in raw.items()}
+
+
+def command_module(cmd: str) -> str:
+    words = shlex.split(cmd)
+    assert words[:2] == ["python", "-m"], f"stage command {cmd!r} is not `python -m MODULE`"
+    return entry_module(words[2])
+
+
+def code_deps(stage: dict) -> list[str]:
+    return [d for d in stage.get("deps", []) if d.startswith(PACKAGE_DEPS)]
+
+
+@pytest.mark.parametrize("name", sorted(stages()))
+def test_stage_code_deps_are_its_import_closure(name: str):
+    stage = stages()[name]
+    module = command_module(stage["cmd"])
+    needed = {p.relative_to(ROOT).as_posix() for p in closure_files(module)}
+    listed = code_deps(stage)
+    covered = {f for f in needed for dep in listed if f == dep or f.startswith(f"{dep}/")}
+    missing = sorted(needed - covered)
+    extra = []
+    for dep in listed:
+        path = ROOT / dep
+        files = ({p.relative_to(ROOT).as_posix() for p in path.rglob("*.py")} if path.is_dir()
+                 else {dep})
+        if not files <= needed:
+            extra.append(f"{dep} ({', '.join(sorted(files - needed))} not imported)")
+    assert not missing and not extra, (
+        f"dvc.yaml stage {name!r} (`{stage['cmd']}`):\n"
+        f"  missing deps: {missing}\n  deps it does not import: {extra}\n"
+        f"  its deps should be (python -m quadtrav.fingerprint {module}):\n    "
+        + "\n    ".join(dependency_paths(module)))
+
+
+def write_package(root: Path, files: dict[str, str]) -> Path:
+    package = root / "quadtrav"
+    for name, text in files.items():
+        (package / name).parent.mkdir(parents=True, exist_ok=True)
+        (package / name).write_text(text)
+    return package
+
+
+def test_closure_follows_imports_anywhere_and_package_inits(tmp_path: Path):
+    package = write_package(tmp_path, {
+        "__init__.py": "",
+        "a/__init__.py": "from .b import thing\n",
+        "a/b.py": "thing = 1\n",
+        "a/__main__.py": "def main():\n    from quadtrav.c import helper\n",
+        "c.py": "import quadtrav.d.e\nhelper = 2\n",
+        "d/__init__.py": "",
+        "d/e.py": "import numpy\n",
+        "unrelated.py": "",
+    })
+    assert entry_module("quadtrav.a", package) == "quadtrav.a.__main__"
+    assert import_closure("quadtrav.a.__main__", package_dir=package) == (
+        "quadtrav", "quadtrav.a", "quadtrav.a.__main__", "quadtrav.a.b", "quadtrav.c",
+        "quadtrav.d", "quadtrav.d.e")
+    assert dependency_paths("quadtrav.a.__main__", package_dir=package) == [
+        f"{tmp_path.name}/quadtrav/__init__.py", f"{tmp_path.name}/quadtrav/c.py",
+        f"{tmp_path.name}/quadtrav/a", f"{tmp_path.name}/quadtrav/d"]
+
+
+def test_code_hash_changes_with_any_closure_file_only(tmp_path: Path):
+    files = {"__init__.py": "", "a.py": "from quadtrav import b\n", "b.py": "x = 1\n",
+             "other.py": "y = 1\n"}
+    before = code_sha256("quadtrav.a", package_dir=write_package(tmp_path / "one", files))
+    same = code_sha256("quadtrav.a", package_dir=write_package(
+        tmp_path / "two", {**files, "other.py": "y = 2\n"}))
+    changed = code_sha256("quadtrav.a", package_dir=write_package(
+        tmp_path / "three", {**files, "b.py": "x = 2\n"}))
+    assert before == same != changed
