@@ -41,6 +41,7 @@ stages:
       - src/quadtrav/config.py
       - src/quadtrav/errors.py
       - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
       - src/quadtrav/heightmap.py
       - src/quadtrav/npz.py
       - src/quadtrav/paths.py
@@ -77,6 +78,7 @@ stages:
       - src/quadtrav/config.py
       - src/quadtrav/errors.py
       - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
       - src/quadtrav/heightmap.py
       - src/quadtrav/npz.py
       - src/quadtrav/paths.py
@@ -210,6 +212,7 @@ stages:
         - src/quadtrav/atomic.py
         - src/quadtrav/config.py
         - src/quadtrav/errors.py
+        - src/quadtrav/fingerprint.py
         - src/quadtrav/npz.py
         - src/quadtrav/paths.py
         - src/quadtrav/tracking.py
@@ -302,6 +305,7 @@ stages:
       - src/quadtrav/config.py
       - src/quadtrav/errors.py
       - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
       - src/quadtrav/heightmap.py
       - src/quadtrav/npz.py
       - src/quadtrav/paths.py
@@ -316,7 +320,6 @@ stages:
       - src/quadtrav/evaluate/config.py
       - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
-      - src/quadtrav/evaluate/inference_code.py
       - src/quadtrav/evaluate/map_figure.py
       - src/quadtrav/evaluate/map_stage.py
       - src/quadtrav/evaluate/maps.py
@@ -350,6 +353,7 @@ stages:
       - src/quadtrav/config.py
       - src/quadtrav/errors.py
       - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
       - src/quadtrav/npz.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
@@ -364,7 +368,6 @@ stages:
       - src/quadtrav/evaluate/config.py
       - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
-      - src/quadtrav/evaluate/inference_code.py
       - src/quadtrav/evaluate/metrics.py
       - src/quadtrav/evaluate/stage.py
       - src/quadtrav/train/__init__.py
@@ -398,6 +401,7 @@ stages:
       - src/quadtrav/config.py
       - src/quadtrav/errors.py
       - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
       - src/quadtrav/heightmap.py
       - src/quadtrav/npz.py
       - src/quadtrav/paths.py

@@ -34,19 +34,21 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from quadtrav.errors import QuadtravError
+
 PACKAGE = "quadtrav"
 PACKAGE_DIR = Path(__file__).resolve().parent
 SOURCE_ROOT = PACKAGE_DIR.parent
 """The directory holding the package (``src/``): closure files are named relative to it."""
 
 
-def module_file(module: str, package_dir: Path = PACKAGE_DIR) -> Path | None:
+def module_file(module: str, package_dir: Path | None = None) -> Path | None:
     """The source file of ``quadtrav[.x[.y]]`` (a module or a package's ``__init__.py``),
     or None when there is no such module (a name imported *from* a module, not a module)."""
     parts = module.split(".")
     if parts[0] != PACKAGE:
         return None
-    base = package_dir.joinpath(*parts[1:])
+    base = _package(package_dir).joinpath(*parts[1:])
     if base.with_suffix(".py").is_file() and len(parts) > 1:
         return base.with_suffix(".py")
     if (base / "__init__.py").is_file():
@@ -54,9 +56,14 @@ def module_file(module: str, package_dir: Path = PACKAGE_DIR) -> Path | None:
     return None
 
 
-def entry_module(module: str, package_dir: Path = PACKAGE_DIR) -> str:
+def _package(package_dir: Path | None) -> Path:
+    """The package's folder: ``package_dir``, else :data:`PACKAGE_DIR` as it is now."""
+    return PACKAGE_DIR if package_dir is None else package_dir
+
+
+def entry_module(module: str, package_dir: Path | None = None) -> str:
     """What ``python -m <module>`` runs: a package's ``__main__``, else the module itself."""
-    if (package_dir.joinpath(*module.split(".")[1:]) / "__main__.py").is_file():
+    if (_package(package_dir).joinpath(*module.split(".")[1:]) / "__main__.py").is_file():
         return f"{module}.__main__"
     return module
 
@@ -106,22 +113,23 @@ def _closure(modules: tuple[str, ...], package_dir: Path) -> tuple[str, ...]:
     return tuple(sorted(seen))
 
 
-def import_closure(*modules: str, package_dir: Path = PACKAGE_DIR) -> tuple[str, ...]:
+def import_closure(*modules: str, package_dir: Path | None = None) -> tuple[str, ...]:
     """Every package module that importing ``modules`` runs, sorted by name."""
-    return _closure(tuple(sorted(set(modules))), package_dir)
+    return _closure(tuple(sorted(set(modules))), _package(package_dir))
 
 
-def closure_files(*modules: str, package_dir: Path = PACKAGE_DIR) -> list[Path]:
+def closure_files(*modules: str, package_dir: Path | None = None) -> list[Path]:
     """The source files of :func:`import_closure`, sorted."""
     files = {module_file(m, package_dir) for m in import_closure(*modules,
                                                                   package_dir=package_dir)}
     return sorted(f for f in files if f is not None)
 
 
-def dependency_paths(*modules: str, package_dir: Path = PACKAGE_DIR) -> list[str]:
+def dependency_paths(*modules: str, package_dir: Path | None = None) -> list[str]:
     """The closure as few paths as cover it exactly, relative to the source root's parent
     (``src/quadtrav/robot`` when every source file under it is in the closure, else its
     files): what a stage's ``deps`` in dvc.yaml should list for its code."""
+    package_dir = _package(package_dir)
     needed = set(closure_files(*modules, package_dir=package_dir))
     root = package_dir.parent.parent
 
@@ -147,18 +155,21 @@ def _code_sha256(modules: tuple[str, ...], package_dir: Path) -> str:
     return digest.hexdigest()
 
 
-def code_sha256(*modules: str, package_dir: Path = PACKAGE_DIR) -> str:
+def code_sha256(*modules: str, package_dir: Path | None = None) -> str:
     """sha256 over the names and bytes of every file in the closure of ``modules``
     (computed once per process: the sources do not change under a running stage)."""
-    return _code_sha256(tuple(sorted(set(modules))), package_dir)
+    return _code_sha256(tuple(sorted(set(modules))), _package(package_dir))
 
 
 def file_sha256(path: str | Path) -> str:
-    """sha256 of a file's bytes, read in blocks."""
+    """sha256 of a file's bytes, read in blocks; an unreadable file is one error naming it."""
     digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
+    try:
+        with open(path, "rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+    except OSError as exc:
+        raise QuadtravError(path, f"cannot read ({exc.strerror or exc})") from exc
     return digest.hexdigest()
 
 

@@ -196,22 +196,3 @@ def test_command_with_a_bad_checkpoint_is_one_error_line(map_inputs, tmp_path):
         cwd=ROOT, capture_output=True, text=True)
     assert_one_line_error(result, "missing.ckpt", "no such checkpoint")
     assert not (tmp_path / "out").exists()
-
-
-def test_inference_code_hash_follows_the_model_code(tmp_path, monkeypatch):
-    """Map fingerprints and compare's cache keys hold this hash: an edit to the model code
-    must invalidate them (a checkpoint's bytes alone do not say how it is read)."""
-    import shutil
-
-    from quadtrav.evaluate import inference_code
-
-    before = inference_code.inference_code_sha256()
-    copy = tmp_path / "quadtrav"
-    for name in inference_code.SOURCES:
-        (copy / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy(inference_code.PACKAGE / name, copy / name)
-    monkeypatch.setattr(inference_code, "PACKAGE", copy)
-    assert inference_code.inference_code_sha256() == before
-    model = copy / "train" / "model.py"
-    model.write_text(model.read_text().replace("[..., 1]", "[..., 0]"))
-    assert inference_code.inference_code_sha256() != before

@@ -11,10 +11,12 @@ through :func:`quadtrav.train.stage.train_model` and writes, under
 
 - ``s<seed>/best.ckpt`` and ``s<seed>/run.json`` (checkpoint, MLflow run id);
 - ``s<seed>.json`` and ``s<seed>_curves.csv`` (training metrics and curves);
-- ``s<seed>.config.json``: the exact config the seed was trained with.
+- ``s<seed>.config.json``: what the seed was trained from (:func:`fingerprint`): the exact
+  config, the sha256 of the training and validation sets, the hash of the code.
 
-A seed whose ``.config.json`` matches the current config is not trained again, so an
-interrupted stage (its folder persists) resumes with the next seed. The stage then writes
+A seed whose ``.config.json`` matches what it would be trained from now is not trained
+again, so an interrupted stage (its folder persists) resumes with the next seed; new data
+or changed code retrains every seed. The stage then writes
 ``reports/ablation/<cell>.json`` (DVC metrics): per seed, and mean and standard deviation,
 the best validation accuracy, the epoch and wall seconds to it. Test-set figures come from
 the ``compare`` stage, which evaluates every checkpoint here.
@@ -35,7 +37,10 @@ from quadtrav.ablation.config import ablation_config
 from quadtrav.atomic import write_json
 from quadtrav.config import load_params, stage_parser
 from quadtrav.errors import QuadtravError, run_main
+from quadtrav.fingerprint import code_sha256, files_sha256
 
+STAGE_MODULE = "quadtrav.ablation.__main__"
+DATA_DIR = Path("data/datasets")
 OUT_DIR = Path("data/ablation")
 REPORTS_DIR = Path("reports/ablation")
 SUMMARY_KEYS = ("best_val_acc", "best_epoch", "wall_s_to_best", "wall_s")
@@ -59,14 +64,21 @@ def seed_config(params: Path, overrides: list[str], cell_name: str, seed: int
     return cfg, cell.model
 
 
-def fingerprint(cfg: Any, model: str) -> dict[str, Any]:
-    """What a seed's result depends on: its model's section and the trainer settings."""
-    return OmegaConf.to_container(OmegaConf.create({"model": cfg.models[model],
-                                                    "train": cfg.train}), resolve=True)
+def fingerprint(cfg: Any, model: str, data_dir: Path = DATA_DIR) -> dict[str, Any]:
+    """What a seed's result depends on: its model's section and the trainer settings, the
+    bytes of the training and validation sets it reads, and the code this command runs
+    (:mod:`quadtrav.fingerprint`: the import closure dvc.yaml's deps list)."""
+    config = OmegaConf.to_container(OmegaConf.create({"model": cfg.models[model],
+                                                      "train": cfg.train}), resolve=True)
+    assert isinstance(config, dict)
+    sets = (cfg.models[model].train_set, cfg.train.val_set)
+    return {**config, "data": files_sha256(data_dir / f"{name}.npz" for name in sets),
+            "code": code_sha256(STAGE_MODULE)}
 
 
 def run(cell: str, params: Path = Path("params.yaml"), overrides: list[str] | None = None,
-        out_dir: Path = OUT_DIR, reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
+        out_dir: Path = OUT_DIR, reports_dir: Path = REPORTS_DIR,
+        data_dir: Path = DATA_DIR) -> dict[str, Any]:
     from quadtrav.train.stage import train_model
 
     overrides = list(overrides or [])
@@ -77,7 +89,7 @@ def run(cell: str, params: Path = Path("params.yaml"), overrides: list[str] | No
         cfg, model = seed_config(params, overrides, cell, seed)
         config_file = cell_dir / f"s{seed}.config.json"
         metrics_file = cell_dir / f"s{seed}.json"
-        wanted = fingerprint(cfg, model)
+        wanted = fingerprint(cfg, model, data_dir)
         if _done(config_file, metrics_file, wanted):
             print(f"ablation {cell}: seed {seed} ({index}/{len(seeds)}) done before, kept",
                   flush=True)
@@ -87,7 +99,7 @@ def run(cell: str, params: Path = Path("params.yaml"), overrides: list[str] | No
             train_model(cfg, model, params, str(params), name=f"s{seed}",
                         run_label=f"ablation-{cell}-s{seed}",
                         extra_tags={"ablation": "1", "cell": cell},
-                        models_dir=cell_dir, reports_dir=cell_dir)
+                        data_dir=data_dir, models_dir=cell_dir, reports_dir=cell_dir)
             write_json(config_file, wanted)  # last: marks the seed complete
         results[f"s{seed}"] = json.loads(metrics_file.read_text())
     summary = summarise(cell, results)

@@ -3,8 +3,9 @@
     python -m quadtrav.evaluate.compare [--params params.yaml] [key=value ...]
 
 Every seed's checkpoint of every ablation cell (``data/ablation/<cell>/s<seed>/best.ckpt``)
-is evaluated on the test set (cached in ``data/comparison/<cell>-s<seed>.json`` by the
-checkpoint's, the test set's and the inference code's hashes, so rebuilding the report
+is evaluated on the test set (cached in ``data/comparison/<cell>-s<seed>.json`` under the
+sha256 of the checkpoint, its training record and the test set, the threshold and the hash
+of every module this command imports, so rebuilding the report
 re-evaluates only what changed). Writes:
 
 - ``reports/comparison.md``: the paper's Table 1 beside our headline models
@@ -17,7 +18,6 @@ re-evaluates only what changed). Writes:
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 import statistics
@@ -31,10 +31,12 @@ from quadtrav.atomic import write_json, write_text
 from quadtrav.config import load_params, run_stage
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
-from quadtrav.evaluate.inference_code import inference_code_sha256
 from quadtrav.evaluate.metrics import classification_metrics
 from quadtrav.evaluate.stage import DATA_DIR, GEOMETRIC, METRICS_DIR, load_set
+from quadtrav.fingerprint import code_sha256, file_sha256
 
+STAGE_MODULE = "quadtrav.evaluate.compare"
+"""The stage's command: every module it imports is in each cached result's key."""
 ABLATION_DIR = Path("data/ablation")
 CACHE_DIR = Path("data/comparison")
 REPORT = Path("reports/comparison.md")
@@ -43,10 +45,6 @@ SUMMARY = Path("reports/comparison.json")
 TEST_KEYS = ("accuracy", "balanced_accuracy", "auc", "fpr")
 TRAIN_KEYS = ("best_val_acc", "wall_s_to_best")
 FACTORS = ("model", "train_set", "optimizer")
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def seed_results(cell: str, seed: int, ablation_dir: Path, cache_dir: Path, test: Any,
@@ -58,9 +56,8 @@ def seed_results(cell: str, seed: int, ablation_dir: Path, cache_dir: Path, test
     for path in (checkpoint, train_file):
         if not path.is_file():
             raise QuadtravError(path, f"missing (run `dvc repro ablation@{cell}`)")
-    key = {"checkpoint": _sha256(checkpoint), "training": _sha256(train_file),
-           "code": code_sha,
-           "test": test_sha, "threshold": threshold}
+    key = {"checkpoint": file_sha256(checkpoint), "training": file_sha256(train_file),
+           "code": code_sha, "test": test_sha, "threshold": threshold}
     cache = cache_dir / f"{cell}-s{seed}.json"
     if cache.is_file():
         cached = json.loads(cache.read_text())
@@ -141,8 +138,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                                 f"no ablation cell {row.cell!r}")
     test_file = data_dir / f"{cfg.test_set}.npz"
     test = load_set(test_file)
-    test_sha = _sha256(test_file)
-    code_sha = inference_code_sha256()
+    test_sha = file_sha256(test_file)
+    code_sha = code_sha256(STAGE_MODULE)
     headline = {}
     for name in [GEOMETRIC, *cfg.models]:
         path = metrics_dir / f"{name}.json"

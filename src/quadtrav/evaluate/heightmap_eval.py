@@ -11,8 +11,9 @@ through the same steps as a test terrain in the pipeline, with the same code and
    ``rollouts`` sections. The map seed is the heightmap's ``meta["seed"]`` when it has one
    (generated terrains), else 0: the rollouts stage's own rule, so a pipeline terrain gets
    exactly the trajectories the stage gave it. Seeded, so reruns give the same bytes; a
-   ``rollouts.npz`` already made with the same heightmap, robot, rollout config and code
-   (the rollouts stage's config hash) is kept, not simulated again.
+   ``rollouts.npz`` already made with the same heightmap bytes, robot, rollout config and
+   code (the rollouts stage's config hash, over every module this command imports) is
+   kept, not simulated again.
 2. labels (:func:`quadtrav.dataset.labels.label_samples`) with ``dataset.label`` and the
    flat-ground advancement of ``reports/dataset.json`` (what the dataset stage labeled
    with), unless that report is missing, was made for another commanded speed or label
@@ -102,7 +103,8 @@ class Setup:
     dataset: DatasetConfig
     evaluate: EvaluateConfig
     code: str
-    """The rollouts stage's code hash (what trajectories depend on besides the config)."""
+    """The hash of this command's code (:func:`quadtrav.rollouts.stage.code_hash` of this
+    module's import closure): what its cached trajectories depend on besides the config."""
 
 
 @dataclass
@@ -132,7 +134,8 @@ def load_setup(params: Path, overrides: Sequence[str], models: Sequence[str] | N
         raise QuadtravError(f"{params}: dataset.balance", "must be 'none' or 'undersample'")
     return Setup(params=params, robot=robot_config(loaded, params),
                  rollouts=section(loaded, "rollouts", RolloutsConfig, params),
-                 dataset=dataset, evaluate=evaluate_config(loaded, params), code=code_hash())
+                 dataset=dataset, evaluate=evaluate_config(loaded, params),
+                 code=code_hash("quadtrav.evaluate.heightmap_eval"))
 
 
 def load_terrain(path: Path, setup: Setup) -> Terrain:

@@ -10,14 +10,14 @@ traversability_map`, batched). Writes ``data/maps/<classifier>/<terrain>.npz`` (
 ``navigate`` stage plans on) and ``reports/maps/<terrain>.png``: the terrain beside each
 classifier's minimum over headings, with the test set's labeled rollout samples on top.
 
-Each map records a fingerprint of what it was computed from (heightmap, classifier file,
-patch geometry, map settings, the inference code); a map whose fingerprint matches is
+Each map records a fingerprint of what it was computed from (the heightmap's and the
+classifier file's bytes, patch geometry, map settings, every module this command imports);
+a map whose fingerprint matches is
 kept, so an interrupted stage (``data/maps`` persists) resumes where it stopped.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import time
@@ -30,7 +30,6 @@ from quadtrav.config import as_dict, load_params, run_stage, section
 from quadtrav.dataset.config import DatasetConfig, PatchConfig
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import MapsConfig, evaluate_config
-from quadtrav.evaluate.inference_code import inference_code_sha256
 from quadtrav.evaluate.maps import TraversabilityMap, traversability_map
 from quadtrav.evaluate.stage import (
     DATA_DIR,
@@ -40,15 +39,14 @@ from quadtrav.evaluate.stage import (
     load_cnn,
     load_set,
 )
+from quadtrav.fingerprint import code_sha256, file_sha256, fingerprint
 from quadtrav.heightmap import SUFFIX, Heightmap
 
+STAGE_MODULE = "quadtrav.evaluate.map_stage"
+"""The stage's command: every module it imports is in each map's fingerprint."""
 TERRAINS_DIR = Path("data/terrains")
 MAPS_DIR = Path("data/maps")
 FIGURES_DIR = Path("reports/maps")
-
-
-def sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def classifier_files(names: list[str], models_dir: Path, eval_dir: Path) -> dict[str, Path]:
@@ -77,12 +75,14 @@ def load_classifier(name: str, path: Path, patch: PatchConfig) -> Any:
     return classifier
 
 
-def fingerprint(heightmap_file: Path, classifier_file: Path, patch: PatchConfig,
-                maps: MapsConfig, code_sha: str) -> str:
-    parts = {"heightmap": sha256(heightmap_file), "classifier": sha256(classifier_file),
-             "patch": as_dict(patch), "headings": maps.headings, "stride": maps.stride,
-             "code": code_sha}
-    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
+def map_fingerprint(heightmap_file: Path, classifier_file: Path, patch: PatchConfig,
+                    maps: MapsConfig, code_sha: str) -> str:
+    """What one map is computed from: the heightmap's and the classifier file's bytes, the
+    patch geometry, the map settings and ``code_sha`` (this stage's code,
+    :func:`quadtrav.fingerprint.code_sha256` of :data:`STAGE_MODULE`)."""
+    return fingerprint({"heightmap": file_sha256(heightmap_file),
+                        "classifier": file_sha256(classifier_file), "patch": as_dict(patch),
+                        "headings": maps.headings, "stride": maps.stride, "code": code_sha})
 
 
 def _kept(path: Path, wanted: str) -> TraversabilityMap | None:
@@ -126,7 +126,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     from quadtrav.evaluate.map_figure import map_figure, truth_from_dataset
     from quadtrav.figures import save_png
 
-    code_sha = inference_code_sha256("evaluate/maps.py")
+    code_sha = code_sha256(STAGE_MODULE)
     loaded_classifiers: dict[str, Any] = {}
     computed = kept = 0
     started = time.perf_counter()
@@ -136,7 +136,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         maps = []
         for name, classifier_file in files.items():
             out = maps_dir / name / heightmap_file.name
-            wanted = fingerprint(heightmap_file, classifier_file, patch, cfg.maps, code_sha)
+            wanted = map_fingerprint(heightmap_file, classifier_file, patch, cfg.maps,
+                                     code_sha)
             tmap = _kept(out, wanted)
             if tmap is None:
                 if name not in loaded_classifiers:

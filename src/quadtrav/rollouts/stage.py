@@ -9,15 +9,15 @@ simulated and wall seconds). Terrains are simulated in parallel processes, with 
 bar in simulated seconds per wall second.
 
 Resuming: each file records the hash of everything its trajectories depend on (the
-heightmap's bytes, the robot and the rollout config). A file whose hash matches is kept,
-so a stage that was interrupted (DVC keeps the output: ``persist: true``) resumes with the
-terrains it has not done; files of other configs or of maps no longer in a set are replaced
+heightmap's bytes, the robot and the rollout config, every module this command imports,
+the MuJoCo and NumPy versions). A file whose hash matches is kept, so a stage that was
+interrupted (DVC keeps the output: ``persist: true``) resumes with the terrains it has not
+done; files of other configs or of maps no longer in a set are replaced
 or removed.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import multiprocessing
 import os
@@ -34,6 +34,7 @@ from quadtrav.atomic import write_json
 from quadtrav.config import flatten, load_params, run_stage, section
 from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
+from quadtrav.fingerprint import code_sha256, file_sha256, fingerprint
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
@@ -56,34 +57,31 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def code_hash() -> str:
-    """Hash of the code trajectories depend on: the robot package, the trial logic and the
-    MuJoCo version (so changed code is never resumed from old files)."""
+STAGE_MODULE = "quadtrav.rollouts.__main__"
+"""What ``python -m quadtrav.rollouts`` runs: the root of the code its trajectories hash."""
+
+
+def code_hash(entry: str = STAGE_MODULE) -> str:
+    """Hash of the code trajectories depend on: every module the command ``entry`` imports
+    (:mod:`quadtrav.fingerprint`, the rule dvc.yaml's deps follow too), and the MuJoCo and
+    NumPy versions, so changed code is never resumed from old files."""
     import mujoco
+    import numpy
 
-    import quadtrav.robot
-    import quadtrav.rollouts.trials
-
-    digest = hashlib.sha256(mujoco.__version__.encode())
-    robot_dir = Path(quadtrav.robot.__file__).parent
-    for source in [*sorted(robot_dir.glob("*.py")), Path(quadtrav.rollouts.trials.__file__)]:
-        digest.update(source.name.encode())
-        digest.update(source.read_bytes())
-    return digest.hexdigest()
+    return fingerprint({"code": code_sha256(entry), "mujoco": mujoco.__version__,
+                        "numpy": numpy.__version__})
 
 
 def config_hash(heightmap_file: Path, robot: RobotConfig, cfg: RolloutsConfig,
                 code: str) -> str:
-    """Hash of everything a terrain's trajectories depend on. Not the worker count, the sets
-    or the batch size: a trial's trajectory is bitwise the same in any batch (tested)."""
+    """Hash of everything a terrain's trajectories depend on: the heightmap's bytes, the
+    robot and rollout config, and ``code`` (:func:`code_hash`). Not the worker count, the
+    sets or the batch size: a trial's trajectory is bitwise the same in any batch (tested)."""
     rollout = asdict(cfg)
     for key in ("workers", "sets", "batch_size"):
         rollout.pop(key)
-    payload = json.dumps({"robot": robot.to_dict(), "rollouts": rollout, "code": code},
-                         sort_keys=True)
-    digest = hashlib.sha256(heightmap_file.read_bytes())
-    digest.update(payload.encode())
-    return digest.hexdigest()
+    return fingerprint({"heightmap": file_sha256(heightmap_file), "robot": robot.to_dict(),
+                        "rollouts": rollout, "code": code})
 
 
 def terrains_of(sets: list[str], terrain_dir: Path) -> tuple[dict[str, list[str]], dict[str, Path]]:
