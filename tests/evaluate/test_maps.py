@@ -16,10 +16,12 @@ from typer.testing import CliRunner
 from quadtrav.cli import app
 from quadtrav.dataset.config import PatchConfig
 from quadtrav.dataset.patches import extract
+from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.classifiers import Classifier, CNNClassifier
 from quadtrav.evaluate.map_figure import map_figure
 from quadtrav.evaluate.maps import TraversabilityMap, traversability_map
 from quadtrav.heightmap import Heightmap
+from quadtrav.npz import npz_bytes
 from quadtrav.train.checkpoint import save_checkpoint
 from quadtrav.train.model import build_cnn
 from tests.conftest import ROOT, assert_one_line_error
@@ -140,6 +142,75 @@ def test_lookup_interpolates_within_the_map_and_is_zero_outside():
     outside = tmap.lookup([0.49, 0.91, 0.6, 0.6, np.nan], [1.2, 1.2, 0.99, 1.41, 1.2], 0.0)
     np.testing.assert_array_equal(outside, 0.0)
     assert tmap.lookup(np.full((2, 3), x), y, 0.0).shape == (2, 3)
+
+
+def map_file(path: Path, **changes) -> Path:
+    """:func:`small_map` written to ``path`` with some arrays replaced, as any tool might."""
+    tmap = small_map()
+    arrays = {"prob": tmap.prob, "x": tmap.x, "y": tmap.y, "yaw": tmap.yaw, **changes}
+    path.write_bytes(npz_bytes(arrays, {"classifier": "random"}))
+    return path
+
+
+def with_cell(value: float) -> np.ndarray:
+    prob = small_map().prob.copy()
+    prob[2, 1, 3] = value
+    return prob
+
+
+BAD_MAPS = {  # what is wrong: (the arrays replaced, what the error says)
+    "nan": ({"prob": with_cell(np.nan)}, "prob must be finite, got 1 NaN or infinite "
+                                         "value(s), the first nan at [2, 1, 3] (k, iy, ix)"),
+    "inf": ({"prob": with_cell(-np.inf)}, "prob must be finite"),
+    "above 1": ({"prob": with_cell(1.5)}, "prob must lie within [0, 1], got 1 value(s) "
+                                          "outside, the first 1.5 at [2, 1, 3]"),
+    "below 0": ({"prob": with_cell(-0.01)}, "prob must lie within [0, 1]"),
+    "shape": ({"prob": np.zeros((4, 5, 3), np.float32)}, "prob must be (K, ny, nx) = "
+                                                        "(4, 3, 5), got (4, 5, 3)"),
+    "headings in degrees": ({"yaw": np.array([0.0, 90.0, 180.0, 270.0])},
+                            "yaw must be 2 pi k / 4 for k = 0..3, got 90 at [1]"),
+    "headings from -pi": ({"yaw": 2 * np.pi * np.arange(4) / 4 - np.pi}, "yaw must be"),
+    "headings unordered": ({"yaw": 2 * np.pi * np.array([0, 2, 1, 3]) / 4}, "yaw must be"),
+    "uneven x": ({"x": np.array([0.5, 0.6, 0.7, 0.85, 0.9])},
+                 "x must be evenly spaced, got steps from 0.05 to 0.15"),
+    "decreasing y": ({"y": np.array([1.4, 1.2, 1.0])}, "y must increase, got 1.4 to 1"),
+    "repeated y": ({"y": np.array([1.0, 1.0, 1.0])}, "y must increase"),
+    "nan x": ({"x": np.array([0.5, np.nan, 0.7, 0.8, 0.9])}, "x must be finite, got nan at [1]"),
+    "2-d x": ({"x": np.zeros((1, 5))}, "x must be a non-empty 1-D array, got shape (1, 5)"),
+    "no headings": ({"yaw": np.zeros(0), "prob": np.zeros((0, 3, 5), np.float32)},
+                    "yaw must be a non-empty 1-D array"),
+    "text": ({"prob": np.full((4, 3, 5), "0.5")}, "prob must hold real numbers, got dtype <U3"),
+    "complex": ({"yaw": np.zeros(4, complex)}, "yaw must hold real numbers"),
+}
+
+
+@pytest.mark.parametrize("fault", sorted(BAD_MAPS))
+def test_a_bad_map_file_is_one_error_naming_it(tmp_path, fault):
+    changes, problem = BAD_MAPS[fault]
+    path = map_file(tmp_path / "bad.npz", **changes)
+    with pytest.raises(QuadtravError) as caught:
+        TraversabilityMap.load(path)
+    assert caught.value.where == str(path)
+    assert caught.value.problem.startswith("not a traversability map (")
+    assert problem in caught.value.problem and "\n" not in str(caught.value)
+
+
+def test_a_bad_map_is_refused_when_made_too():
+    tmap = small_map()
+    with pytest.raises(ValueError, match="prob must be finite"):
+        TraversabilityMap(with_cell(np.nan), tmap.x, tmap.y, tmap.yaw)
+
+
+def test_float_rounded_axes_and_headings_still_load(tmp_path):
+    """float32 coordinates and headings (another tool's file) are within the tolerance."""
+    tmap = small_map()
+    rounded = {key: getattr(tmap, key).astype(np.float32) for key in ("x", "y", "yaw")}
+    loaded = TraversabilityMap.load(map_file(tmp_path / "f32.npz", **rounded))
+    for key, values in rounded.items():
+        np.testing.assert_array_equal(getattr(loaded, key), values.astype(np.float64))
+    single = map_file(tmp_path / "one.npz", prob=tmap.prob[:1, :1, :1], x=tmap.x[:1],
+                      y=tmap.y[:1], yaw=np.zeros(1))
+    assert TraversabilityMap.load(single).prob.shape == (1, 1, 1)
 
 
 def test_figure_draws_terrain_maps_and_truth(cnn, rough, tmp_path):

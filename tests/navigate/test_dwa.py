@@ -16,11 +16,15 @@ from omegaconf import OmegaConf
 from quadtrav.config import load_params, section
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.maps import TraversabilityMap, headings_of
+from quadtrav.navigate.closed_loop import Guide
 from quadtrav.navigate.dwa import (
     Plan,
+    Scores,
+    _cheapest,
     dynamic_window,
     plan,
     rollout,
+    score,
     velocity_samples,
 )
 from quadtrav.navigate.dwa_config import DWAConfig, check, dwa_config
@@ -225,6 +229,74 @@ def test_at_the_goal_it_brakes_to_a_stop(cfg: DWAConfig):
     assert step.reached and step.v == pytest.approx(0.25) and step.w == 0.0
     still = plan((5.0, 5.0, 0.0, 0.0, 0.0), (5.2, 5.1), cfg, FLAT)
     assert (still.v, still.w, still.reached) == (0.0, 0.0, True)
+
+
+# ---- a faulty traversability: blocked, never chosen ----
+
+def with_nan_cell(x: float, y: float) -> TraversabilityMap:
+    """FLAT but P = NaN at the cell at (x, y), every heading: assigned after the map is made,
+    as a caller may (a map file or a new map with NaN is refused)."""
+    trav = grid_map(lambda gx, gy: np.zeros_like(gx, bool))
+    prob = trav.prob.copy()
+    prob[:, round(y / RESOLUTION), round(x / RESOLUTION)] = np.nan
+    trav.prob = prob
+    return trav
+
+
+def test_trajectories_through_a_nan_cell_are_rejected(cfg: DWAConfig):
+    trav = with_nan_cell(6.0, 5.0)  # 1 m straight ahead
+    state, goal = (5.0, 5.0, 0.0, 0.3, 0.0), (8.0, 5.0)
+    V, W = velocity_samples(dynamic_window(0.3, 0.0, cfg), cfg)
+    X, Y, YAW = rollout(5.0, 5.0, 0.0, V, W, cfg)
+    through = ~np.isfinite(trav.lookup(X, Y, YAW)).all(axis=1)  # NaN interpolated around it
+    assert through.any() and not through.all() and (V > 0).all()
+    scores = score(X, Y, YAW, V, state, goal, cfg, trav)
+    np.testing.assert_array_equal(scores.admissible, ~through)
+    assert np.isfinite(scores.total).all()
+    step = plan(state, goal, cfg, trav)  # it was straight ahead, at cost NaN
+    assert step.admissible and math.isfinite(step.cost) and step.w != 0.0
+    assert all(math.isfinite(value) for value in step.terms.values())
+    assert np.isfinite(trav.lookup(*step.trajectory.T)).all()
+
+
+@dataclass
+class Constant:
+    """A caller's cost source: the same value at every pose."""
+
+    value: float
+
+    def lookup(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        return np.full(np.shape(x), self.value)
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_a_source_never_finite_leaves_only_turning_on_the_spot(cfg: DWAConfig, value):
+    step = plan((5.0, 5.0, 0.0, 0.0, 0.0), (8.0, 6.0), cfg, Constant(value))
+    assert step.admissible and step.v == 0.0 and step.w > 0.0  # toward the goal's side
+    assert math.isfinite(step.cost) and step.terms["traversability"] == 1.0  # as P = 0
+
+
+def test_a_nan_total_is_never_the_cheapest():
+    nan = math.nan
+    scores = Scores(*(np.zeros(4),) * 4, admissible=np.array([True, True, False, True]),
+                    total=np.array([nan, 2.0, 1.0, 3.0]))
+    assert _cheapest(scores) == 1
+    scores.total[1:] = nan
+    assert _cheapest(scores) is None  # nothing to choose: the planner brakes
+
+
+def test_the_global_guide_blocks_cells_not_finite():
+    coords = 0.25 * np.arange(33)
+    trav = TraversabilityMap(np.ones((4, 33, 33)), coords, coords, headings_of(4))
+    prob = trav.prob.copy()
+    prob[:, :24, 16] = np.nan  # a band across x = 4, open above y = 6
+    prob[0, 30, 5] = np.inf  # one faulty cell elsewhere (a negative step cost, unblocked)
+    trav.prob = prob
+    guide = Guide(trav, (7.0, 2.0), 0.5, 1.5)
+    assert np.isfinite(guide.cost).sum() == 33 * 33 - 24 - 1
+    x, y = guide.waypoint(1.0, 2.0)
+    assert np.hypot(x - 1.0, y - 2.0) == pytest.approx(1.5, abs=0.3)
+    assert y > 2.5  # toward the band's open end, not through it at the goal
 
 
 # ---- closed loop ----

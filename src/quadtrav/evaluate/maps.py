@@ -13,6 +13,11 @@ On disk a map is one deterministic ``.npz`` (readable with ``numpy.load``):
 - ``yaw``: float64 (K,), the headings in radians;
 - ``meta``: JSON: classifier name, heightmap name and resolution, stride, patch geometry.
 
+A map is checked whenever one is made or loaded: real numbers of consistent shapes, P finite
+and within [0, 1], x and y increasing and evenly spaced, the headings 2 pi k / K for
+k = 0..K-1 (each within :data:`GRID_TOLERANCE` of a step, for float rounding); the lookup
+relies on all of it. A file that fails is one :class:`QuadtravError` naming it and the fault.
+
 Note that the dataset stores its patches as float16; a map classifies the float64 patches
 (as float32), so it differs from the classifier on the stored patch only by that rounding.
 """
@@ -44,6 +49,9 @@ _FAST_YAW = 1e6
 """|yaw| (rad) up to which a lookup finds headings without wrapping first."""
 LOOKUP_BLOCK = 4096
 """Poses :meth:`TraversabilityMap.lookup` computes at a time."""
+GRID_TOLERANCE = 1e-4
+"""Share of a cell (of a heading step) by which a map's coordinates (headings) may differ
+from exactly even spacing: float rounding, float32 files included."""
 
 
 @dataclass
@@ -62,13 +70,13 @@ class TraversabilityMap:
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self.prob = np.ascontiguousarray(self.prob, np.float32)
-        self.x = np.asarray(self.x, np.float64)
-        self.y = np.asarray(self.y, np.float64)
-        self.yaw = np.asarray(self.yaw, np.float64)
-        shape = (len(self.yaw), len(self.y), len(self.x))
-        if self.prob.shape != shape:
-            raise ValueError(f"prob must be (K, ny, nx) = {shape}, got {self.prob.shape}")
+        """Convert and check the arrays (see the module docstring); ValueError says what is
+        wrong."""
+        self.prob = np.ascontiguousarray(_real("prob", self.prob), np.float32)
+        self.x = np.asarray(_real("x", self.x), np.float64)
+        self.y = np.asarray(_real("y", self.y), np.float64)
+        self.yaw = np.asarray(_real("yaw", self.yaw), np.float64)
+        check_map(self.prob, self.x, self.y, self.yaw)
 
     @property
     def headings(self) -> int:
@@ -93,7 +101,9 @@ class TraversabilityMap:
         whenever ``prob`` is replaced; (K + 1) ny nx 8 bytes, 0.45 MB for 41 x 41 cells x 32
         headings), so each of a pose's eight neighbours is one ``take`` at a fixed offset;
         poses are computed ``LOOKUP_BLOCK`` at a time, so the temporaries stay in cache.
-        Changing ``prob`` in place after a lookup is not seen: assign a new array."""
+        Changing ``prob`` in place after a lookup is not seen: assign a new array (which is
+        not checked: a non-finite P gives non-finite values around it, which the planner
+        treats as blocked)."""
         x, y, yaw = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64),
                                         np.asarray(yaw, np.float64))
         grid = self._grid()
@@ -133,6 +143,75 @@ class TraversabilityMap:
             return cls(**arrays, classifier=classifier, meta=meta)
         except ValueError as exc:
             raise QuadtravError(path, f"not a traversability map ({exc})") from exc
+
+
+def _real(name: str, values: Any) -> np.ndarray:
+    """``values`` as an array, if it holds real numbers (or booleans)."""
+    array = np.asarray(values)
+    if array.dtype.kind not in "biuf":
+        raise ValueError(f"{name} must hold real numbers, got dtype {array.dtype}")
+    return array
+
+
+def check_map(prob: np.ndarray, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> None:
+    """Raise ValueError, saying what is wrong, unless the arrays are a map: the shapes of
+    :class:`TraversabilityMap`, the axes increasing and evenly spaced, the headings
+    2 pi k / K, P finite and within [0, 1]."""
+    for name, axis in (("x", x), ("y", y), ("yaw", yaw)):
+        if axis.ndim != 1 or not len(axis):
+            raise ValueError(f"{name} must be a non-empty 1-D array, got shape {axis.shape}")
+    shape = (len(yaw), len(y), len(x))
+    if prob.shape != shape:
+        raise ValueError(f"prob must be (K, ny, nx) = {shape}, got {prob.shape}")
+    _check_axis("x", x)
+    _check_axis("y", y)
+    _check_headings(yaw)
+    _check_probabilities(prob)
+
+
+def _check_axis(name: str, coords: np.ndarray) -> None:
+    """An axis of cell coordinates must be finite, increasing and evenly spaced."""
+    if not np.isfinite(coords).all():
+        raise ValueError(f"{name} must be finite, got {_first_value(coords, ~np.isfinite(coords))}")
+    if len(coords) < 2:
+        return
+    origin, step = _origin_step(coords)
+    if not step > 0:
+        raise ValueError(f"{name} must increase, got {coords[0]:g} to {coords[-1]:g}")
+    off = np.abs(coords - (origin + step * np.arange(len(coords)))) > GRID_TOLERANCE * step
+    if off.any():
+        steps = np.diff(coords)
+        raise ValueError(f"{name} must be evenly spaced, got steps from {steps.min():g} to "
+                         f"{steps.max():g} (first off the grid: {_first_value(coords, off)})")
+
+
+def _check_headings(yaw: np.ndarray) -> None:
+    """The headings must be 2 pi k / K, k = 0..K-1, in that order."""
+    count = len(yaw)
+    off = ~(np.abs(yaw - headings_of(count)) <= GRID_TOLERANCE * 2 * np.pi / count)
+    if off.any():
+        raise ValueError(f"yaw must be 2 pi k / {count} for k = 0..{count - 1}, got "
+                         f"{_first_value(yaw, off)}")
+
+
+def _check_probabilities(prob: np.ndarray) -> None:
+    """P must be finite and within [0, 1] (one pass when it is)."""
+    inside = (prob >= 0.0) & (prob <= 1.0)  # False for NaN too
+    if inside.all():
+        return
+    finite = np.isfinite(prob)
+    if not finite.all():
+        raise ValueError(f"prob must be finite, got {(~finite).sum()} NaN or infinite "
+                         f"value(s), the first {_first_value(prob, ~finite)} (k, iy, ix)")
+    raise ValueError(f"prob must lie within [0, 1], got {(~inside).sum()} value(s) outside, "
+                     f"the first {_first_value(prob, ~inside)} (k, iy, ix)")
+
+
+def _first_value(values: np.ndarray, mask: np.ndarray) -> str:
+    """The first value where ``mask`` holds, and where: ``nan at [0, 2, 5]``."""
+    index = np.unravel_index(int(np.argmax(mask)), mask.shape)
+    where = ", ".join(str(int(i)) for i in index)
+    return f"{values[index]:g} at [{where}]"
 
 
 class _Grid:

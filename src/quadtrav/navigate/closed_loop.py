@@ -20,9 +20,9 @@ local minimum: every sample that moves on is lethal or costs more than standing)
 heading-dependent maps make walls look. So, as ROS ``move_base`` pairs a global planner
 with its DWA local planner, a map source first gets a global path (:class:`Guide`):
 Dijkstra from the goal over the map's cells (8-connected; a cell's P is its mean over
-headings, cells below ``dwa.reject_below`` are blocked, a step costs its length times
-``1 + GUIDE_COST (1 - P)``; cells within ``GUIDE_EDGE_M`` of where the robot would leave
-the map are blocked), and every period the planner's goal is the point
+headings, cells below ``dwa.reject_below`` or not finite are blocked, a step costs its
+length times ``1 + GUIDE_COST (1 - P)``; cells within ``GUIDE_EDGE_M`` of where the robot
+would leave the map are blocked), and every period the planner's goal is the point
 ``lookahead_m`` along that path from the robot's cell (the goal itself within
 ``lookahead_m``, or where the robot's cell has no path). The goal-only source plans
 straight at the goal.
@@ -72,7 +72,7 @@ class Guide:
         prob = trav.prob.mean(axis=0, dtype=np.float64)
         ny, nx = prob.shape
         index = np.arange(ny * nx).reshape(ny, nx)
-        passable = prob >= reject_below
+        passable = np.isfinite(prob) & (prob >= reject_below)  # a faulty P: blocked
         if bounds is not None:
             x_lo, x_hi, y_lo, y_hi = bounds
             passable &= ((trav.x >= x_lo) & (trav.x <= x_hi))[None, :]

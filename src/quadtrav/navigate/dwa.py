@@ -23,12 +23,14 @@ One planning step (:func:`plan`):
      P(traversable) at the trajectory's poses, looked up at the heading of travel (yaw, or
      yaw + pi when reversing);
 
-   a trajectory that walks through any pose with P(traversable) < ``reject_below`` is
-   inadmissible, like one through a lethal cell of a ROS costmap. Turning on the spot
-   (v = 0) is never rejected: the robot already stands there. A trajectory that comes
-   within ``goal_tolerance`` of the goal *ends* there: its later poses are not scored
-   (the robot will stop there), and its heading cost is 0;
-4. the admissible sample of least total cost is commanded. If there is none, the robot
+   a trajectory that walks through any pose with P(traversable) < ``reject_below``, or
+   with P not finite (a fault of the cost source: it counts as 0), is inadmissible, like
+   one through a lethal cell of a ROS costmap. Turning on the spot (v = 0) is never
+   rejected: the robot already stands there. A trajectory that comes within
+   ``goal_tolerance`` of the goal *ends* there: its later poses are not scored (the robot
+   will stop there), and its heading cost is 0;
+4. the admissible sample of least total cost is commanded (a sample whose cost is not
+   finite, e.g. from a state that is not, never is). If there is none, the robot
    brakes (v as near 0 as the window allows) and turns toward the goal's side as fast as
    the window allows, rather than drive on into a lethal region. Within
    ``goal_tolerance`` of the goal it brakes to (0, 0).
@@ -65,7 +67,8 @@ class CostSource(Protocol):
     :class:`quadtrav.evaluate.maps.TraversabilityMap`."""
 
     def lookup(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-        """P(traversable) in [0, 1] at poses (arrays of one shape; m, m, rad)."""
+        """P(traversable) in [0, 1] at poses (arrays of one shape; m, m, rad); a value that
+        is not finite counts as blocked."""
         ...
 
 
@@ -78,7 +81,7 @@ class Scores:
     speed: np.ndarray
     traversability: np.ndarray
     admissible: np.ndarray
-    """(S,) bool: walks through no pose with P(traversable) < reject_below."""
+    """(S,) bool: walks through no pose with P(traversable) < reject_below or not finite."""
     total: np.ndarray
     """(S,) the weighted sum of the terms (inadmissible samples included)."""
 
@@ -96,7 +99,8 @@ class Plan:
     trajectory: np.ndarray
     """(T + 1, 3) x, y, yaw of the command held over the horizon, from the current pose."""
     admissible: bool
-    """Whether any sample was admissible (False: the robot brakes and turns)."""
+    """Whether any sample was admissible, at a finite cost (False: the robot brakes and
+    turns)."""
     reached: bool = False
     """The goal was within ``goal_tolerance``: the robot brakes to (0, 0)."""
     terms: dict[str, float] = field(default_factory=dict)
@@ -218,23 +222,32 @@ def _traversability(X: np.ndarray, Y: np.ndarray, YAW: np.ndarray, V: np.ndarray
                     end: np.ndarray, cfg: DWAConfig,
                     trav: CostSource) -> tuple[np.ndarray, np.ndarray]:
     """(S,) cost 1 - P(traversable) reduced over each trajectory's poses up to ``end``, and
-    (S,) admissible: walks through no such pose with P < reject_below."""
+    (S,) admissible: walks through no such pose with P < reject_below or P not finite."""
     travel = YAW if V.min() >= 0 else YAW + np.where(V < 0, np.pi, 0.0)[:, None]
-    prob = np.asarray(trav.lookup(X, Y, travel))
+    prob, blocked = _blocked(np.asarray(trav.lookup(X, Y, travel)), cfg.reject_below)
     if (end == X.shape[1] - 1).all():  # no trajectory ends early: score every pose
         if cfg.traversability_reduce == "min":
             reduced = prob.min(axis=1)
         else:
             reduced = prob.mean(axis=1, dtype=np.float64)
-        lethal = (prob < cfg.reject_below).any(axis=1)
+        lethal = blocked.any(axis=1)
     else:
         scored = np.arange(X.shape[1]) <= end[:, None]
         if cfg.traversability_reduce == "min":
             reduced = np.where(scored, prob, np.inf).min(axis=1)
         else:
             reduced = np.where(scored, prob, 0.0).sum(axis=1, dtype=np.float64) / (end + 1)
-        lethal = ((prob < cfg.reject_below) & scored).any(axis=1)
+        lethal = (blocked & scored).any(axis=1)
     return 1.0 - reduced.astype(np.float64), ~(lethal & (V != 0))
+
+
+def _blocked(prob: np.ndarray, reject_below: float) -> tuple[np.ndarray, np.ndarray]:
+    """P with every value that is not finite as 0, and where a pose is lethal: P below
+    ``reject_below`` or not finite (so a faulty value can only reject, never be scored)."""
+    finite = np.isfinite(prob)
+    if finite.all():
+        return prob, prob < reject_below
+    return np.where(finite, prob, 0.0), ~finite | (prob < reject_below)
 
 
 def plan(state: State, goal: Goal, cfg: DWAConfig, trav: CostSource | None = None) -> Plan:
@@ -249,15 +262,24 @@ def plan(state: State, goal: Goal, cfg: DWAConfig, trav: CostSource | None = Non
     X, Y, YAW = _grid_rollout(x, y, yaw, vs, ws, cfg)
     V = np.repeat(vs, len(ws))
     scores = score(X, Y, YAW, V, (x, y, yaw, v, w), goal, cfg, trav)
-    if not scores.admissible.any():
+    best = _cheapest(scores)
+    if best is None:
         bearing = np.arctan2(goal[1] - y, goal[0] - x)
         turn = float(np.clip(wrap(bearing - yaw) / cfg.dt, -cfg.w_max, cfg.w_max))
         return _brake((x, y, yaw), window, turn, cfg, admissible=False, reached=False)
-    best = int(np.argmin(np.where(scores.admissible, scores.total, np.inf)))
     trajectory = _with_start((x, y, yaw), X[best], Y[best], YAW[best])
     terms = {name: float(getattr(scores, name)[best]) for name in TERMS}
     return Plan(float(V[best]), float(ws[best % len(ws)]), float(scores.total[best]),
                 trajectory, admissible=True, terms=terms)
+
+
+def _cheapest(scores: Scores) -> int | None:
+    """The admissible sample of least finite total cost; None if there is none (np.argmin
+    would pick a NaN, so candidates are those with a finite cost only)."""
+    candidates = scores.admissible & np.isfinite(scores.total)
+    if not candidates.any():
+        return None
+    return int(np.argmin(np.where(candidates, scores.total, np.inf)))
 
 
 def _brake(pose: tuple[float, float, float], window: Window, turn: float, cfg: DWAConfig,
