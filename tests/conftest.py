@@ -58,10 +58,31 @@ def run_dvc(repo: Path, *args: str) -> str:
     return result.stdout
 
 
-def run_module(module: str, *args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    """Run ``python -m module args`` with this interpreter; capture text output."""
+def run_module(module: str, *args: str, cwd: Path | None = None,
+               package: Path | None = None) -> subprocess.CompletedProcess:
+    """Run ``python -m module args`` with this interpreter; capture text output. With
+    ``package`` (a copy of ``src/quadtrav``, see :func:`edited_package`), that copy is the
+    code that runs."""
+    env = None
+    if package is not None:
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+            filter(None, (str(package.parent), os.environ.get("PYTHONPATH"))))}
     return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd or ROOT,
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, env=env)
+
+
+def edited_package(folder: Path, *relatives: str) -> Path:
+    """A copy of ``src/quadtrav`` under ``folder`` with one line added to each module
+    ``relatives`` (paths inside the package): a change of code, for the tests that a cached
+    result follows its code. Point :data:`quadtrav.fingerprint.PACKAGE_DIR` at it to hash
+    it in this process, or pass it to :func:`run_module` to run it."""
+    copy = folder / "src" / "quadtrav"
+    shutil.copytree(ROOT / "src" / "quadtrav", copy,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    for relative in relatives:
+        module = copy / relative
+        module.write_text(module.read_text() + "EDITED_FOR_A_TEST = True\n")
+    return copy
 
 
 def assert_one_line_error(result: subprocess.CompletedProcess, *fragments: str) -> None:

@@ -6,11 +6,13 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from quadtrav import tracking
+from quadtrav import fingerprint, tracking
 from quadtrav.ablation.stage import run
+from quadtrav.dataset.records import PatchSet
 from quadtrav.errors import QuadtravError
 from quadtrav.train.checkpoint import read_checkpoint
 
+from ..conftest import edited_package
 from ..train.conftest import project  # noqa: F401  (the tiny training project fixture)
 
 GRID = ["ablation.seeds=[0,1]", "ablation.max_samples=800", "ablation.epoch_samples=400"]
@@ -59,6 +61,38 @@ def test_a_cell_resumes_and_retrains_only_what_changed(project, monkeypatch,  # 
     assert len(cell_runs(isolated_mlflow, cell)) == 3
     run(cell, overrides=[*GRID, "ablation.max_samples=400"])  # a new budget: both again
     assert len(cell_runs(isolated_mlflow, cell)) == 5
+
+
+def test_new_data_or_code_retrains_and_unrelated_code_does_not(project, monkeypatch,  # noqa: F811
+                                                              tmp_path, isolated_mlflow):
+    monkeypatch.chdir(project)
+    grid = ["ablation.seeds=[0]", "ablation.max_samples=400", "ablation.epoch_samples=400"]
+    checkpoint = Path("data/ablation") / CELL / "s0" / "best.ckpt"
+
+    def trained() -> int:
+        return len(cell_runs(isolated_mlflow, CELL))
+
+    run(CELL, overrides=grid)
+    assert trained() == 1
+    with monkeypatch.context() as patch:  # a module the stage does not import
+        patch.setattr(fingerprint, "PACKAGE_DIR",
+                      edited_package(tmp_path / "unrelated", "navigate/dwa.py"))
+        run(CELL, overrides=grid)
+    assert trained() == 1
+
+    before = checkpoint.read_bytes()
+    data = PatchSet.load("data/datasets/train12.npz")  # the label-flip experiment
+    data.label = 1 - data.label
+    data.save("data/datasets/train12.npz")
+    run(CELL, overrides=grid)
+    assert trained() == 2
+    assert checkpoint.read_bytes() != before
+
+    with monkeypatch.context() as patch:  # one line of the training code
+        patch.setattr(fingerprint, "PACKAGE_DIR",
+                      edited_package(tmp_path / "edited", "train/model.py"))
+        run(CELL, overrides=grid)
+    assert trained() == 3
 
 
 def test_unknown_cells_models_and_optimizers_are_named(project, monkeypatch):  # noqa: F811

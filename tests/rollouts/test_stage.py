@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
+from quadtrav.heightmap import Heightmap
 from quadtrav.rollouts.records import TerrainRollouts
 
-from ..conftest import assert_one_line_error, run_module, tiny_params
+from ..conftest import assert_one_line_error, edited_package, run_module, tiny_params
 
 
 def stage(root: Path) -> subprocess.CompletedProcess:
@@ -55,6 +56,33 @@ def test_changed_config_walks_again(tiny_project: Path):
     (tiny_project / "params.yaml").write_text(tiny_params(speed_mps=0.3))
     result = stage(tiny_project)
     assert "0 already done, 8 to walk" in result.stdout
+
+
+def test_a_change_upstream_walks_again_and_an_unrelated_one_does_not(tiny_project: Path,
+                                                                     tmp_path: Path):
+    assert stage(tiny_project).returncode == 0
+    before = rollout_bytes(tiny_project)
+
+    unrelated = edited_package(tmp_path / "unrelated", "navigate/dwa.py")
+    result = run_module("quadtrav.rollouts", cwd=tiny_project, package=unrelated)
+    assert "8 already done, 0 to walk" in result.stdout, result.stderr
+    assert rollout_bytes(tiny_project) == before
+
+    victim = sorted((tiny_project / "data/terrains/val").glob("*.npz"))[0]  # one data file
+    heightmap = Heightmap.load(victim)
+    heightmap.heights[0, 0] += 0.01
+    heightmap.save(victim)
+    result = stage(tiny_project)
+    assert "7 already done, 1 to walk" in result.stdout, result.stderr
+    after = rollout_bytes(tiny_project)
+    assert {n for n in before if after[n] != before[n]} == {victim.name}
+
+    # one line of heightmap.py, whose height_at decides falls: every terrain again
+    edited = edited_package(tmp_path / "edited", "heightmap.py")
+    result = run_module("quadtrav.rollouts", cwd=tiny_project, package=edited)
+    assert "0 already done, 8 to walk" in result.stdout, result.stderr
+    again = rollout_bytes(tiny_project)
+    assert all(again[n] != after[n] for n in after)  # each file names the code it came from
 
 
 @pytest.mark.slow
