@@ -69,7 +69,10 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     test_terrains = sorted(p.stem for p in (repo_copy / "data/terrains/test").glob("*.npz"))
     assert sorted(p.stem for p in (repo_copy / "reports/maps").glob("*.png")) == test_terrains
     report = (repo_copy / "reports/comparison.md").read_text()
-    assert "| baseline | 12 heightmaps, 5-5-5, Adadelta | 82% |" in report
+    # the paper's setup as configured, then our baseline's, from its checkpoint's record:
+    # trained on the tiny train60 (4 terrains), as its row's cell baseline-tiny is
+    assert ("| baseline | 12 heightmaps, 5-5-5, Adadelta | 82% | "
+            "4 heightmaps (train60), 5-5-5, Adadelta, seed 0 |") in report
     assert "| improved | 60 heightmaps, 32-64-128, Adam | 96% |" in report
     assert all(f"| {cell} |" in report for cell in CELLS)
     navigation = workspace["reports/navigation.json"]["data"]

@@ -5,6 +5,7 @@ and the comparison report over the ablation grid with its per-seed cache."""
 from __future__ import annotations
 
 import csv
+import hashlib
 import itertools
 import json
 import shutil
@@ -29,6 +30,9 @@ from quadtrav.evaluate.maps import TraversabilityMap, headings_of
 from quadtrav.evaluate.metrics import classification_metrics
 from quadtrav.heightmap import Heightmap
 from quadtrav.train import stage as train_stage
+from quadtrav.train.checkpoint import read_checkpoint, save_checkpoint
+from quadtrav.train.model import build_cnn
+from tests.conftest import assert_one_line_error, run_module
 from tests.train.conftest import synthetic_set, tiny_params
 
 PATCH = 24
@@ -130,6 +134,10 @@ def read_json(path: str | Path) -> dict:
     return json.loads(Path(path).read_text())
 
 
+def sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 # --- evaluate ---------------------------------------------------------------------------
 
 def test_evaluate_writes_metrics_of_every_classifier(project):
@@ -157,6 +165,32 @@ def test_evaluate_writes_metrics_of_every_classifier(project):
         assert Path(f"reports/evaluation/{name}_confusion.png").stat().st_size > 0
     assert Path("reports/evaluation/per_family.png").stat().st_size > 0
     assert results["improved"]["accuracy"] > 0.8  # the synthetic sets are separable
+
+
+def test_evaluate_records_what_each_metrics_file_was_made_from(project):
+    threshold = yaml.safe_load(Path("params.yaml").read_text())["evaluate"]["threshold"]
+    test_sha = sha256("data/datasets/test.npz")
+    for name in CLASSIFIERS:
+        made = read_json(f"reports/metrics/{name}.json")["provenance"]
+        assert made["threshold"] == threshold
+        assert made["test_set"] == "test" and made["test_sha256"] == test_sha
+        assert len(json.dumps(made)) < 2000, made  # a record, never weights
+    geometric = read_json("reports/metrics/geometric.json")["provenance"]
+    assert geometric["classifier_sha256"] == sha256("data/evaluation/geometric.json")
+    assert geometric["fit_set"] == "train60"
+    assert geometric["fit_sha256"] == sha256("data/datasets/train60.npz")
+    for model in ("baseline", "improved"):
+        made = read_json(f"reports/metrics/{model}.json")["provenance"]
+        checkpoint = f"data/models/{model}/best.ckpt"
+        assert made["checkpoint_sha256"] == sha256(checkpoint)
+        stored = read_checkpoint(checkpoint)
+        assert made["info"] == stored["info"] and made["architecture"] == stored["architecture"]
+        assert made["info"]["model"] == model
+        assert {"train_set", "optimizer", "seed", "epoch"} <= set(made["info"])
+    baseline = read_json("reports/metrics/baseline.json")["provenance"]
+    assert baseline["info"]["train_set"] == "train12"
+    assert baseline["info"]["optimizer"] == "adadelta"
+    assert baseline["architecture"]["filters"] == [5, 5, 5]
 
 
 def test_evaluate_confusion_files_and_predictions_match_the_metrics(project):
@@ -298,6 +332,14 @@ def test_compare_report_has_the_papers_rows_every_cell_and_every_effect(compared
     table = [line for line in lines if line.startswith("| ")]
     assert any(line.startswith("| baseline |") and "| 82% |" in line for line in table)
     assert any(line.startswith("| improved |") and "| 96% |" in line for line in table)
+    # our setup, from each checkpoint's record: the synthetic sets list one terrain each
+    assert any(line.startswith("| baseline | 12 heightmaps, 5-5-5, Adadelta | 82% | "
+                               "1 heightmap (train12), 5-5-5, Adadelta, seed 0 | ")
+               for line in table), table
+    assert any(line.startswith("| improved | 60 heightmaps, 32-64-128, Adam | 96% | "
+                               "1 heightmap (train60), 32-64-128, Adam, seed 0 | ")
+               for line in table), table
+    assert not any("not the paper's setup" in line for line in lines)
     for cell, spec in CELLS.items():
         row = f"| {cell} | {spec['model']} | {spec['train_set']} | {spec['optimizer']} |"
         assert sum(line.startswith(row) for line in lines) == 1, row
@@ -355,7 +397,9 @@ def test_compare_reuses_its_cache_until_the_key_changes(compared, project, monke
     assert loads == []  # every seed from data/comparison/
     cache_dir = tmp_path / "cache"  # a copy: the module's cache stays as it was
     shutil.copytree("data/comparison", cache_dir)
-    compare.run(overrides=["evaluate.threshold=0.6"], cache_dir=cache_dir, **out)
+    metrics_dir = rescored_metrics(tmp_path / "metrics", threshold=0.6)
+    compare.run(overrides=["evaluate.threshold=0.6"], cache_dir=cache_dir,
+                metrics_dir=metrics_dir, **out)
     assert len(loads) == len(CELLS) * len(SEEDS)  # a new threshold: all re-evaluated
 
 
@@ -370,4 +414,101 @@ def test_compare_names_a_missing_ablation_checkpoint(compared, project, tmp_path
     message = str(caught.value)
     assert str(ablation_dir / cell / "s1" / "best.ckpt") in message
     assert f"dvc repro ablation@{cell}" in message
+    assert not (tmp_path / "c.md").exists()
+
+
+def rescored_metrics(metrics_dir: Path, **provenance) -> Path:
+    """A copy of reports/metrics/ whose provenance says ``provenance`` (as if evaluate had
+    run with it)."""
+    shutil.copytree("reports/metrics", metrics_dir)
+    for path in metrics_dir.glob("*.json"):
+        row = read_json(path)
+        row["provenance"].update(provenance)
+        path.write_text(json.dumps(row))
+    return metrics_dir
+
+
+def compare_outputs(tmp_path: Path) -> dict[str, Path]:
+    return {"report": tmp_path / "c.md", "figure": tmp_path / "c.png",
+            "summary_file": tmp_path / "c.json"}
+
+
+def test_compare_setup_follows_the_checkpoint_record(compared, project, tmp_path):
+    """A baseline checkpoint that records another training set: our setup names that set
+    (and the number of terrains its dataset file lists), and says plainly that it is not
+    the paper's setup of its row; evaluate copies the record into the metrics file."""
+    models_dir = tmp_path / "models"
+    shutil.copytree("data/models/improved", models_dir / "improved")
+    stored = read_checkpoint("data/models/baseline/best.ckpt")
+    save_checkpoint(models_dir / "baseline" / "best.ckpt", build_cnn(stored["architecture"]),
+                    stored["state_dict"], {**stored["info"], "train_set": "train60"})
+    data_dir = tmp_path / "datasets"  # train60 as a set of four terrains
+    shutil.copytree("data/datasets", data_dir)
+    train60 = PatchSet.load(data_dir / "train60.npz")
+    train60.terrain = (np.arange(len(train60)) % 4).astype(np.int16)
+    train60.meta["terrains"] = ["t0", "t1", "t2", "t3"]
+    train60.save(data_dir / "train60.npz")
+    out = {name: tmp_path / name for name in ("eval", "metrics", "figures", "per_terrain")}
+    evaluate_stage.run(data_dir=data_dir, models_dir=models_dir, eval_dir=out["eval"],
+                       metrics_dir=out["metrics"], figures_dir=out["figures"],
+                       per_terrain_dir=out["per_terrain"])
+    assert read_json(out["metrics"] / "baseline.json")["provenance"]["info"]["train_set"] \
+        == "train60"
+    cache_dir = tmp_path / "cache"
+    shutil.copytree("data/comparison", cache_dir)
+    compare.run(data_dir=data_dir, metrics_dir=out["metrics"], cache_dir=cache_dir,
+                **compare_outputs(tmp_path))
+    table = [line for line in (tmp_path / "c.md").read_text().splitlines()
+             if line.startswith("| ")]
+    (baseline,) = [line for line in table if line.startswith("| baseline |")]
+    assert baseline.startswith(
+        "| baseline | 12 heightmaps, 5-5-5, Adadelta | 82% | 4 heightmaps (train60), 5-5-5, "
+        "Adadelta, seed 0; **not the paper's setup** (cell `baseline-train12-adadelta`): "
+        "trained on train60, not train12 | "), baseline
+    assert "(train12)" not in baseline
+    (improved,) = [line for line in table if line.startswith("| improved |")]
+    assert "| 4 heightmaps (train60), 32-64-128, Adam, seed 0 | " in improved
+    assert "not the paper's setup" not in improved
+
+
+def test_compare_refuses_figures_at_another_threshold(compared, project, tmp_path):
+    with pytest.raises(QuadtravError) as caught:
+        compare.run(overrides=["evaluate.threshold=0.6"], **compare_outputs(tmp_path))
+    error = caught.value
+    assert error.where == str(Path("reports/metrics/geometric.json"))
+    assert "threshold 0.5" in error.problem and "evaluate.threshold=0.6" in error.problem
+    assert not any(tmp_path.iterdir())  # nothing written
+    # and from the command line: one error line, no traceback
+    result = run_module("quadtrav.evaluate.compare", "evaluate.threshold=0.6", cwd=project)
+    assert_one_line_error(result, "reports/metrics/geometric.json", "threshold 0.5",
+                          "evaluate.threshold=0.6")
+
+
+def test_compare_refuses_figures_on_another_test_file(compared, project, tmp_path):
+    data_dir = tmp_path / "datasets"
+    shutil.copytree("data/datasets", data_dir)
+    test = PatchSet.load(data_dir / "test.npz")
+    test.label[0] = 1 - test.label[0]  # one label differs: another test set
+    test.save(data_dir / "test.npz")
+    with pytest.raises(QuadtravError) as caught:
+        compare.run(data_dir=data_dir, **compare_outputs(tmp_path))
+    error = caught.value
+    assert error.where == str(Path("reports/metrics/geometric.json"))
+    assert f"sha256 {sha256('data/datasets/test.npz')[:12]}" in error.problem
+    assert f"{data_dir / 'test.npz'} has sha256 {sha256(data_dir / 'test.npz')[:12]}" \
+        in error.problem
+    assert not (tmp_path / "c.md").exists()
+
+
+def test_compare_refuses_a_metrics_file_without_provenance(compared, project, tmp_path):
+    metrics_dir = tmp_path / "metrics"
+    shutil.copytree("reports/metrics", metrics_dir)
+    old = read_json(metrics_dir / "improved.json")
+    del old["provenance"]
+    (metrics_dir / "improved.json").write_text(json.dumps(old))
+    with pytest.raises(QuadtravError) as caught:
+        compare.run(metrics_dir=metrics_dir, **compare_outputs(tmp_path))
+    assert caught.value.where == str(metrics_dir / "improved.json")
+    assert "no provenance" in caught.value.problem
+    assert "dvc repro evaluate" in caught.value.problem
     assert not (tmp_path / "c.md").exists()

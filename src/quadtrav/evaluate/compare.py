@@ -9,11 +9,18 @@ of every module this command imports, so rebuilding the report
 re-evaluates only what changed). Writes:
 
 - ``reports/comparison.md``: the paper's Table 1 beside our headline models
-  (``reports/metrics/<name>.json`` from the ``evaluate`` stage) and the matching grid cells;
+  (``reports/metrics/<name>.json`` from the ``evaluate`` stage) and the matching grid cells,
+  each headline model's setup read from its checkpoint's record (the metrics file's
+  ``provenance``) and marked where it is not the setup of its paper row's cell;
   the grid, mean and spread over seeds; every effect the grid isolates (two cells that
   differ in one factor only: data, architecture or optimizer);
 - ``reports/comparison.png``: test accuracy of every cell and seed, with the paper's figures;
 - ``reports/comparison.json`` (DVC metrics): per cell, the mean and sd over seeds.
+
+Headline figures are set beside the grid's only if they were scored the same way: a
+metrics file whose provenance names another threshold than ``evaluate.threshold``, or
+another test file than the one loaded here (by sha256), or none (an older ``evaluate``), is
+one :class:`~quadtrav.errors.QuadtravError` naming the file.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from omegaconf import DictConfig
 
 from quadtrav.ablation.config import AblationConfig, CellConfig, ablation_config
 from quadtrav.atomic import write_json, write_text
@@ -34,6 +42,7 @@ from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
 from quadtrav.evaluate.metrics import classification_metrics
 from quadtrav.evaluate.stage import DATA_DIR, GEOMETRIC, METRICS_DIR, load_set
 from quadtrav.fingerprint import code_sha256, file_sha256
+from quadtrav.npz import read_meta
 
 STAGE_MODULE = "quadtrav.evaluate.compare"
 """The stage's command: every module it imports is in each cached result's key."""
@@ -45,6 +54,10 @@ SUMMARY = Path("reports/comparison.json")
 TEST_KEYS = ("accuracy", "balanced_accuracy", "auc", "fpr")
 TRAIN_KEYS = ("best_val_acc", "wall_s_to_best")
 FACTORS = ("model", "train_set", "optimizer")
+SETUP_KEYS = ("train_set", "filters", "optimizer")
+"""What a headline model's setup is checked on against its paper row's cell."""
+OPTIMIZER_NAMES = {"adadelta": "Adadelta", "adam": "Adam", "sgd": "SGD"}
+"""How the report spells an optimizer's ``name`` (``conf/optimizer/``); others as named."""
 
 
 def seed_results(cell: str, seed: int, ablation_dir: Path, cache_dir: Path, test: Any,
@@ -125,6 +138,110 @@ def _factor_order(factor: str, value: str) -> tuple[int, str]:
     return (0 if value == first else 1, value)
 
 
+def headline_metrics(path: Path, threshold: float, test_file: Path, test_sha: str,
+                     ) -> dict[str, Any]:
+    """A headline ``reports/metrics/<name>.json``, refused unless its provenance says it was
+    scored as the ablation cells are here: at ``threshold``, on the bytes of ``test_file``."""
+    if not path.is_file():
+        raise QuadtravError(path, "missing (run `dvc repro evaluate`)")
+    try:
+        row = json.loads(path.read_text())
+    except ValueError as exc:
+        raise QuadtravError(path, f"cannot read metrics ({exc})") from exc
+    made = row.get("provenance") if isinstance(row, dict) else None
+    if not isinstance(made, dict):
+        raise QuadtravError(path, "has no provenance (written by an older evaluate stage): "
+                                  "run `dvc repro evaluate`")
+    if made.get("threshold") != threshold:
+        raise QuadtravError(path, f"scored at threshold {made.get('threshold')}, but the "
+                                  f"ablation cells are scored at evaluate.threshold="
+                                  f"{threshold}: run the evaluate stage with the same "
+                                  "threshold")
+    if made.get("test_sha256") != test_sha:
+        raise QuadtravError(path, f"scored on test set {made.get('test_set')!r} of sha256 "
+                                  f"{str(made.get('test_sha256'))[:12]}, but {test_file} has "
+                                  f"sha256 {test_sha[:12]}: run `dvc repro evaluate`")
+    return row
+
+
+def trained_setup(path: Path, row: dict[str, Any]) -> dict[str, Any]:
+    """What a headline CNN was trained with, from the checkpoint record in its metrics
+    file's provenance: training set, filters, optimizer name and seed."""
+    made = row["provenance"]
+    try:
+        info, architecture = made["info"], made["architecture"]
+        return {"train_set": str(info["train_set"]),
+                "filters": [int(f) for f in architecture["filters"]],
+                "optimizer": str(info["optimizer"]), "seed": info["seed"]}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise QuadtravError(path, f"provenance has no checkpoint record (no {exc}): run "
+                                  "`dvc repro evaluate`") from exc
+
+
+def cell_setup(cell: CellConfig, loaded: DictConfig) -> dict[str, Any]:
+    """What an ablation cell trains with: its training set, its model's filters
+    (``models.<model>``) and its optimizer's name (``optimizers.<optimizer>``)."""
+    return {"train_set": cell.train_set,
+            "filters": [int(f) for f in loaded.models[cell.model].filters],
+            "optimizer": str(loaded.optimizers[cell.optimizer].name)}
+
+
+def terrain_count(data_dir: Path, train_set: str) -> int:
+    """How many terrains (heightmaps) a training set holds: the ``terrains`` its dataset
+    file's metadata lists (read without loading the patches)."""
+    path = data_dir / f"{train_set}.npz"
+    if not path.is_file():
+        raise QuadtravError(path, "no such dataset file, the training set of a headline "
+                                  "model (run `dvc repro dataset`)")
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            terrains = read_meta(archive).get("terrains")
+    except Exception as exc:  # zipfile, numpy format, JSON and OS errors alike
+        raise QuadtravError(path, f"cannot read dataset ({exc})") from exc
+    if not isinstance(terrains, list) or not terrains:
+        raise QuadtravError(path, "dataset metadata lists no terrains")
+    return len(terrains)
+
+
+def setup_differences(trained: dict[str, Any], expected: dict[str, Any]) -> list[str]:
+    """Each way a headline model's training differs from its paper row's cell, in words."""
+    what = {"train_set": "trained on", "filters": "filters", "optimizer": "optimizer"}
+    return [f"{what[key]} {_setup_value(key, trained[key])}, not "
+            f"{_setup_value(key, expected[key])}"
+            for key in SETUP_KEYS if trained[key] != expected[key]]
+
+
+def setup_text(setup: dict[str, Any], terrains: int) -> str:
+    """``12 heightmaps (train12), 5-5-5, Adadelta, seed 0``."""
+    return (f"{terrains} heightmap{'' if terrains == 1 else 's'} ({setup['train_set']}), "
+            f"{_setup_value('filters', setup['filters'])}, "
+            f"{_setup_value('optimizer', setup['optimizer'])}, seed {setup['seed']}")
+
+
+def _setup_value(key: str, value: Any) -> str:
+    if key == "filters":
+        return "-".join(str(f) for f in value)
+    if key == "optimizer":
+        return OPTIMIZER_NAMES.get(value, value)
+    return str(value)
+
+
+def headline_setups(cfg: EvaluateConfig, ablation: AblationConfig, loaded: DictConfig,
+                    headline: dict[str, dict[str, Any]], metrics_dir: Path, data_dir: Path,
+                    ) -> dict[str, tuple[str, list[str]]]:
+    """Per paper row with a headline model: the setup its checkpoint was trained with (in
+    words), and how that differs from the setup of the row's cell (empty: it matches)."""
+    setups = {}
+    for name, paper in cfg.paper.items():
+        if name not in headline:
+            continue
+        trained = trained_setup(metrics_dir / f"{name}.json", headline[name])
+        setups[name] = (setup_text(trained, terrain_count(data_dir, trained["train_set"])),
+                        setup_differences(trained,
+                                          cell_setup(ablation.cells[paper.cell], loaded)))
+    return setups
+
+
 def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         data_dir: Path = DATA_DIR, metrics_dir: Path = METRICS_DIR,
         ablation_dir: Path = ABLATION_DIR, cache_dir: Path = CACHE_DIR, report: Path = REPORT,
@@ -140,12 +257,10 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     test = load_set(test_file)
     test_sha = file_sha256(test_file)
     code_sha = code_sha256(STAGE_MODULE)
-    headline = {}
-    for name in [GEOMETRIC, *cfg.models]:
-        path = metrics_dir / f"{name}.json"
-        if not path.is_file():
-            raise QuadtravError(path, "missing (run `dvc repro evaluate`)")
-        headline[name] = json.loads(path.read_text())
+    headline = {name: headline_metrics(metrics_dir / f"{name}.json", cfg.threshold, test_file,
+                                       test_sha)
+                for name in [GEOMETRIC, *cfg.models]}
+    setups = headline_setups(cfg, ablation, loaded, headline, metrics_dir, data_dir)
 
     per_seed: dict[str, dict[str, dict[str, Any]]] = {}
     summary: dict[str, Any] = {}
@@ -156,11 +271,13 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         summary[cell] = {"seeds": len(ablation.seeds),
                          **summarise(list(per_seed[cell].values()))}
     found = effects(ablation.cells, summary)
-    text = report_markdown(cfg, ablation, headline, summary, per_seed, found, len(test))
+    text = report_markdown(cfg, ablation, headline, setups, summary, per_seed, found,
+                           len(test))
     from quadtrav.evaluate.figures import comparison_figure
     from quadtrav.figures import save_png
 
-    save_png(comparison_figure(ablation.cells, per_seed, cfg.paper, headline), figure)
+    differs = {name for name, (_, how) in setups.items() if how}
+    save_png(comparison_figure(ablation.cells, per_seed, cfg.paper, headline, differs), figure)
     write_text(report, text)
     write_json(summary_file, {"cells": summary, "effects": found})
     print(f"compare: wrote {report}, {figure} and {summary_file}")
@@ -186,11 +303,25 @@ def _interval(row: dict[str, Any], key: str) -> str:
     return f"{_pct(row[key])} [{_pct(ci['low'])}, {_pct(ci['high'])}]"
 
 
+def _our_setup(name: str, cell: str, setups: dict[str, tuple[str, list[str]]]) -> str:
+    """A paper row's "our setup": the headline checkpoint's, and plainly where it is not
+    the setup of the row's cell (and so not the paper's setup the row stands for)."""
+    if name not in setups:
+        return f"no headline model (`{name}` is not in evaluate.models)"
+    text, differs = setups[name]
+    if not differs:
+        return text
+    return (f"{text}; **not the paper's setup** (cell `{cell}`): "
+            f"{'; '.join(differs)}")
+
+
 def report_markdown(cfg: EvaluateConfig, ablation: AblationConfig,
-                    headline: dict[str, dict[str, Any]], summary: dict[str, Any],
+                    headline: dict[str, dict[str, Any]],
+                    setups: dict[str, tuple[str, list[str]]], summary: dict[str, Any],
                     per_seed: dict[str, dict[str, dict[str, Any]]],
                     found: list[dict[str, Any]], test_samples: int) -> str:
-    """The report: generated from the results only, every figure from the files above."""
+    """The report: generated from the results only, every figure from the files above;
+    each headline model's setup from its checkpoint's record (:func:`headline_setups`)."""
     seeds = ", ".join(str(s) for s in ablation.seeds)
     lines = [
         "# Comparison with the paper (Bonde 2025, Table 1)",
@@ -202,27 +333,32 @@ def report_markdown(cfg: EvaluateConfig, ablation: AblationConfig,
         "(none of them in any training or validation set). Intervals are 95% bootstrap "
         "intervals over test terrains.",
         "",
+        f"Every figure is at the threshold P(traversable) >= {cfg.threshold:g} on this test "
+        "file (its sha256 checked against each headline metrics file's provenance). Our "
+        "setup is what each headline checkpoint records it was trained with.",
+        "",
         "![comparison](comparison.png)",
         "",
         "## The paper's table beside ours",
         "",
-        "| model | setup | paper accuracy | ours: headline model (full budget, seed 0) | "
+        "| model | paper: setup | paper accuracy | ours: headline model's setup | "
+        "ours: headline model (full budget) | "
         f"ours: ablation cell, mean ± sd over seeds {seeds} | balanced acc. | AUC | FPR |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, paper in cfg.paper.items():
         row = headline.get(name)
         cell = summary[paper.cell]
         lines.append(
             f"| {name} | {paper.setup} | {_pct(paper.accuracy, 0)} | "
-            f"{_interval(row, 'accuracy')} | "
+            f"{_our_setup(name, paper.cell, setups)} | {_interval(row, 'accuracy')} | "
             f"{_pct(cell['mean']['accuracy'])} ± {_pct(cell['std']['accuracy'])} | "
             f"{_interval(row, 'balanced_accuracy')} | {_num(row and row['auc'])} | "
             f"{_interval(row, 'fpr')} |")
     geo = headline[GEOMETRIC]
     lines += [
-        f"| geometric | slope, step, roughness filters (ETH style), thresholds fitted on "
-        f"`{cfg.geometric.fit_set}` | — | {_interval(geo, 'accuracy')} | — | "
+        f"| geometric | — | — | slope, step, roughness filters (ETH style), thresholds "
+        f"fitted on `{geo['provenance'].get('fit_set')}` | {_interval(geo, 'accuracy')} | — | "
         f"{_interval(geo, 'balanced_accuracy')} | {_num(geo['auc'])} | {_interval(geo, 'fpr')} |",
         "",
         f"Majority-class accuracy on this test set: "

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -65,13 +65,16 @@ def family_figure(per_family: Mapping[str, Mapping[str, Mapping[str, float]]]) -
 def comparison_figure(cells: Mapping[str, object],
                       per_seed: Mapping[str, Mapping[str, Mapping[str, float]]],
                       paper: Mapping[str, object],
-                      headline: Mapping[str, Mapping[str, object]]) -> Figure:
+                      headline: Mapping[str, Mapping[str, object]],
+                      differs: Collection[str] = ()) -> Figure:
     """Test accuracy per ablation cell: each seed a dot, the mean a bar; the paper's figure
-    for its two setups (stars), our headline models (diamonds) and the geometric baseline
-    (dashed line)."""
+    for its two setups (stars), our headline models (diamonds; hollow for those in
+    ``differs``, trained otherwise than the row's cell) and the geometric baseline (dashed
+    line)."""
     names = list(cells)
     fig, ax = plt.subplots(figsize=(11.0, 0.55 * len(names) + 1.8), layout="constrained")
     rows = np.arange(len(names))[::-1]
+    labelled: set[str] = set()
     for row, name in zip(rows, names, strict=True):
         values = [seed["accuracy"] for seed in per_seed[name].values()]
         ax.barh(row, np.mean(values), color="#9ecae1", height=0.6)
@@ -82,9 +85,13 @@ def comparison_figure(cells: Mapping[str, object],
         ax.scatter(entry.accuracy, row, marker="*", s=180, color="#d62728", zorder=4,
                    label="paper (Table 1)" if model == next(iter(paper)) else None)
         if model in headline:
-            ax.scatter(headline[model]["accuracy"], row, marker="D", s=50, color="#ff7f0e",
-                       zorder=4, label="our headline model (full budget)"
-                       if model == next(iter(paper)) else None)
+            matches = model not in differs
+            label = ("our headline model (full budget)" if matches
+                     else "our headline model, not trained as this cell")
+            ax.scatter(headline[model]["accuracy"], row, marker="D", s=50, zorder=4,
+                       facecolors="#ff7f0e" if matches else "none", edgecolors="#ff7f0e",
+                       label=None if label in labelled else label)
+            labelled.add(label)
     if "geometric" in headline:
         ax.axvline(headline["geometric"]["accuracy"], color="gray", linestyle="--",
                    label="geometric baseline")

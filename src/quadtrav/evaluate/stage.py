@@ -10,7 +10,9 @@ it writes, per classifier ``<name>``:
 - ``reports/metrics/<name>.json`` (DVC metrics): accuracy, balanced accuracy, ROC-AUC,
   false-positive rate (blocked terrain called traversable), per-class precision, recall
   and F1, the confusion counts, a 95% interval of each headline figure from a bootstrap
-  over test terrains, and accuracy per terrain family;
+  over test terrains, accuracy per terrain family, and ``provenance``: what the figures
+  were made from (:func:`provenance`: the threshold, the test set and its sha256, and the
+  checkpoint's sha256 and own record, or the fitted baseline's file and fit set);
 - ``data/evaluation/confusion/<name>.csv``: one row per test patch, ``actual,predicted``
   (DVC's ``confusion`` plot template renders it with ``dvc plots show``);
 - ``reports/evaluation/<name>_confusion.png``: counts and normalised rates;
@@ -26,6 +28,7 @@ computed, each atomically.
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 from typing import Any
 
@@ -125,6 +128,53 @@ def _rounded(groups: dict[str, dict[str, float]]) -> dict[str, dict[str, float |
     return {name: {key: _round(v) for key, v in row.items()} for name, row in groups.items()}
 
 
+def file_sha256(path: Path) -> str:
+    """sha256 of a file's bytes, read in blocks."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def provenance(cfg: EvaluateConfig, test_sha: str, made_from: dict[str, Any]) -> dict[str, Any]:
+    """What one classifier's figures were made from: the decision threshold, the test set
+    and its file's sha256, and ``made_from`` (:func:`checkpoint_record` or
+    :func:`geometric_record`). ``compare`` refuses to set figures side by side whose
+    provenance differs."""
+    return {"threshold": cfg.threshold, "test_set": cfg.test_set, "test_sha256": test_sha,
+            **made_from}
+
+
+def checkpoint_record(checkpoint: Path) -> dict[str, Any]:
+    """A trained model's checkpoint: its sha256 and its own ``info`` (model, optimizer,
+    seed, training set, best epoch) and ``architecture`` (filters, ...); never weights."""
+    from quadtrav.train.checkpoint import read_checkpoint
+
+    payload = read_checkpoint(checkpoint)
+    return {"checkpoint": checkpoint.as_posix(), "checkpoint_sha256": file_sha256(checkpoint),
+            "info": _plain(payload["info"]), "architecture": _plain(payload["architecture"])}
+
+
+def geometric_record(fitted: Path, fit_file: Path, fit_set: str) -> dict[str, Any]:
+    """The fitted geometric baseline: its file's sha256 and the set it was fitted on."""
+    return {"classifier_file": fitted.as_posix(), "classifier_sha256": file_sha256(fitted),
+            "fit_set": fit_set, "fit_sha256": file_sha256(fit_file)}
+
+
+def _plain(value: Any) -> Any:
+    """``value`` as JSON: dicts, lists and scalars (numpy or torch scalars as Python's)."""
+    if isinstance(value, dict):
+        return {str(key): _plain(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(item) for item in value]
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if hasattr(value, "item") and getattr(value, "ndim", 0) == 0:
+        return value.item()
+    return str(value)
+
+
 def write_confusion_csv(path: Path, label: np.ndarray, pred: np.ndarray) -> None:
     """``actual,predicted`` per sample, classes by name (DVC's confusion template)."""
     from quadtrav.evaluate.figures import CLASS_NAMES
@@ -142,7 +192,10 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     patch = section(loaded, "dataset", DatasetConfig, params).patch
     test_file = data_dir / f"{cfg.test_set}.npz"
     test = load_set(test_file)
+    test_sha = file_sha256(test_file)
     found = classifiers(cfg, patch, data_dir, models_dir)
+    made_from = {model: checkpoint_record(models_dir / model / "best.ckpt")
+                 for model in cfg.models}
     label = test.label.astype(np.int64)
 
     results: dict[str, dict[str, Any]] = {}
@@ -164,6 +217,11 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
 
     geometric = found[0]
     write_json(eval_dir / "geometric.json", geometric.to_dict())
+    made_from[GEOMETRIC] = geometric_record(eval_dir / "geometric.json",
+                                            data_dir / f"{cfg.geometric.fit_set}.npz",
+                                            cfg.geometric.fit_set)
+    for name, row in results.items():
+        row["provenance"] = provenance(cfg, test_sha, made_from[name])
     write_bytes(eval_dir / "predictions.npz", npz_bytes(
         {"label": test.label, "terrain": test.terrain, "family": test.family,
          **{f"prob_{name}": prob for name, prob in probs.items()}},
