@@ -119,6 +119,7 @@ stages:
         - src/quadtrav/config.py
         - src/quadtrav/errors.py
         - src/quadtrav/figures.py
+        - src/quadtrav/fingerprint.py
         - src/quadtrav/npz.py
         - src/quadtrav/paths.py
         - src/quadtrav/tracking.py
@@ -159,6 +160,7 @@ stages:
       - src/quadtrav/config.py
       - src/quadtrav/errors.py
       - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
       - src/quadtrav/npz.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
@@ -253,6 +255,7 @@ stages:
       - src/quadtrav/config.py
       - src/quadtrav/errors.py
       - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
       - src/quadtrav/npz.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
@@ -380,6 +383,8 @@ stages:
       - evaluate.threshold
       - evaluate.paper
       - ablation
+      - models          # the cells' filters and optimizer names in the report's setup text
+      - optimizers
     outs:
       - data/comparison:
           persist: true   # per-checkpoint test results, keyed by the checkpoint's hash

@@ -28,7 +28,6 @@ computed, each atomically.
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +46,7 @@ from quadtrav.evaluate.metrics import (
     confusion,
     group_metrics,
 )
+from quadtrav.fingerprint import file_sha256
 from quadtrav.npz import npz_bytes
 
 DATA_DIR = Path("data/datasets")
@@ -126,15 +126,6 @@ def _round(value: float) -> float | None:
 
 def _rounded(groups: dict[str, dict[str, float]]) -> dict[str, dict[str, float | None]]:
     return {name: {key: _round(v) for key, v in row.items()} for name, row in groups.items()}
-
-
-def file_sha256(path: Path) -> str:
-    """sha256 of a file's bytes, read in blocks."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def provenance(cfg: EvaluateConfig, test_sha: str, made_from: dict[str, Any]) -> dict[str, Any]:

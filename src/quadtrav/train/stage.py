@@ -43,20 +43,13 @@ from quadtrav import tracking
 from quadtrav.atomic import write_csv, write_json
 from quadtrav.config import as_dict, flatten, load_config, stage_parser
 from quadtrav.errors import QuadtravError, run_main
+from quadtrav.fingerprint import file_sha256
 from quadtrav.train.config import ModelConfig, TrainConfig, model_config, train_config
 
 DATA_DIR = Path("data/datasets")
 MODELS_DIR = Path("data/models")
 REPORTS_DIR = Path("reports/train")
 CURVE_COLUMNS = ("epoch", "train_loss", "train_acc", "val_loss", "val_acc")
-
-
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def run_name(model: str, cfg: ModelConfig, train: TrainConfig) -> str:
