@@ -126,6 +126,7 @@ dataset:
   patch: {size: 32, side_m: 1.6, ahead_m: 0.3}
   calibration: {robots: 8, duration_s: 10.0}
   balance: none
+  train_sets: [train60, train12]
   seed: 0
 models:
   baseline:

@@ -14,5 +14,13 @@ patch:
 calibration:
   robots: 8
   duration_s: 10.0
-balance: none            # or undersample (explicit, seeded); never silent
+# Class balance: none keeps every labeled sample; undersample (explicit, seeded, never
+# silent) drops samples of the larger class until both are equal, in train_sets only: the
+# sets models train on (models.*.train_set, ablation.cells.*.train_set). The list is kept
+# here, in step with them (a test checks), so the dataset stage depends on its own section
+# alone. Every other set (val, test) keeps its natural balance: its metrics are measured on
+# the terrain as it is. reports/dataset.json says, per set, whether it was undersampled and
+# its class balance before ("natural") and after.
+balance: none
+train_sets: [train60, train12]
 seed: 0

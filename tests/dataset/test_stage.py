@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from quadtrav.config import compose, section
+from quadtrav.dataset.config import DatasetConfig
 from quadtrav.dataset.records import PatchSet
 
 from ..conftest import assert_one_line_error, run_module
@@ -40,14 +42,55 @@ def test_one_file_per_set_split_by_terrain(project: Path):
     assert (project / "reports/dataset/examples.png").stat().st_size > 10_000
 
 
-def test_undersampling_is_explicit_and_equalises(project: Path):
-    result = run_module("quadtrav.dataset", "dataset.balance=undersample",
-                        "dataset.sets=[train60]", cwd=project)
+def test_undersampling_equalises_the_training_sets_only(project: Path):
+    """``dataset.balance=undersample``: train60 and train12 (``dataset.train_sets``) come
+    out 50/50; val and test, evaluated on, keep their natural share, byte for byte."""
+    datasets, report_file = project / "data/datasets", project / "reports/dataset.json"
+    result = run_module("quadtrav.dataset", cwd=project)
     assert result.returncode == 0, result.stderr
-    for name in ("train60",):
-        patch_set = PatchSet.load(project / f"data/datasets/{name}.npz")
+    natural = json.loads(report_file.read_text())
+    for stats in natural["sets"].values():
+        assert stats["undersampled"] is False
+        assert stats["natural"] == {"samples": stats["samples"],
+                                    "traversable_share": stats["traversable_share"]}
+    held_out = {name: (datasets / f"{name}.npz").read_bytes() for name in ("val", "test")}
+
+    result = run_module("quadtrav.dataset", "dataset.balance=undersample", cwd=project)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(report_file.read_text())
+    for name in ("train60", "train12"):
+        patch_set, stats = PatchSet.load(datasets / f"{name}.npz"), report["sets"][name]
         assert patch_set.traversable_share == 0.5
         assert patch_set.meta["balance"] == "undersample"
+        assert stats["undersampled"] is True and stats["traversable_share"] == 0.5
+        assert stats["samples"] == len(patch_set) < stats["natural"]["samples"]
+        assert stats["natural"] == natural["sets"][name]["natural"]
+        assert f"{name} {len(patch_set)} (50% traversable, undersampled from " in result.stdout
+    for name in ("val", "test"):
+        patch_set, stats = PatchSet.load(datasets / f"{name}.npz"), report["sets"][name]
+        assert (datasets / f"{name}.npz").read_bytes() == held_out[name]
+        assert patch_set.meta["balance"] == "none" and patch_set.traversable_share != 0.5
+        assert stats == natural["sets"][name] and stats["undersampled"] is False
+    assert report["traversable_share"] == natural["traversable_share"]  # the labels' own
+
+
+@pytest.mark.parametrize("overrides", [[], ["+profile=ci"]])
+def test_every_set_trained_on_is_a_training_set(overrides):
+    """What the models, the ablation cells and the experiment train on is undersampled
+    when ``dataset.balance`` asks (conf/dataset/default.yaml keeps the list in step)."""
+    cfg = compose(overrides)
+    trained_on = {model.train_set for model in cfg.models.values()}
+    trained_on |= {cell.train_set for cell in cfg.ablation.cells.values()}
+    trained_on.add(cfg.model.train_set)
+    train_sets = section(cfg, "dataset", DatasetConfig).train_sets
+    assert trained_on <= set(train_sets)
+    assert not {cfg.train.val_set, cfg.evaluate.test_set} & set(train_sets)
+
+
+def test_undersamples_only_training_sets_and_only_when_asked():
+    cfg = DatasetConfig(balance="undersample", train_sets=["train60"])
+    assert cfg.undersamples("train60") and not cfg.undersamples("test")
+    assert not DatasetConfig().undersamples("train60")
 
 
 def test_bad_balance_is_named(project: Path):

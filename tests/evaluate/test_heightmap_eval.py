@@ -109,6 +109,21 @@ def test_end_to_end_writes_every_output_deterministically(project, monkeypatch):
     assert {name: (folder / name).read_bytes() for name in names[:3]} == first
 
 
+def test_undersampling_leaves_the_evaluated_heightmap_as_it_is(project, monkeypatch):
+    """``dataset.balance=undersample`` is for training sets: the heightmap's patches, which
+    are evaluated on, keep their natural class balance."""
+    monkeypatch.chdir(project)
+    folder = project / "out" / "box"
+    assert invoke(project, *FAST).exit_code == 0
+    natural = PatchSet.load(folder / "patches.npz")
+    result = invoke(project, *FAST, "--set", "dataset.balance=undersample")
+    assert result.exit_code == 0, result.output
+    patches = PatchSet.load(folder / "patches.npz")
+    np.testing.assert_array_equal(patches.label, natural.label)  # every sample, as it was
+    assert patches.meta["balance"] == "none" and patches.traversable_share != 0.5
+    assert json.loads((folder / "metrics.json").read_text())["samples"] == len(natural)
+
+
 def test_a_file_that_is_no_heightmap_is_one_error_line(project):
     notes = project / "notes.npz"
     notes.write_text("not a heightmap")

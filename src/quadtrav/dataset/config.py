@@ -43,5 +43,14 @@ class DatasetConfig:
     calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
     balance: str = "none"
     """'none' keeps every labeled sample; 'undersample' drops samples of the larger class at
-    random (seeded) until the classes are equal, per set. Never applied silently."""
+    random (seeded) until the classes are equal, in each of ``train_sets``. Never applied
+    silently, never to a set that is not trained on."""
+    train_sets: list[str] = field(default_factory=lambda: ["train60", "train12"])
+    """The sets models train on (``models.*.train_set``, ``ablation.cells.*.train_set``),
+    the only ones ``balance`` applies to: every other set (``val``, ``test``) keeps its
+    natural class balance, so what is measured on it is measured on the terrain as it is."""
     seed: int = 0
+
+    def undersamples(self, set_name: str) -> bool:
+        """Whether set ``set_name`` is undersampled: ``balance`` asks, and it is trained on."""
+        return self.balance == "undersample" and set_name in self.train_sets

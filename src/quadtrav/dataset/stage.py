@@ -7,6 +7,12 @@ Reads ``data/terrains`` and ``data/rollouts``; writes one patch file per terrain
 set and family to ``reports/dataset.json`` (DVC metrics) and example patches of each class
 to ``reports/dataset/examples.png``. Splits are the terrain sets: a set's patches come
 from its own terrains only, never from shuffling patches between sets.
+
+``dataset.balance=undersample`` undersamples the training sets (``dataset.train_sets``)
+only; every other set keeps its natural class balance. Per set, the report gives the
+samples and traversable share of the file, ``undersampled`` (true or false) and
+``natural``, the samples and traversable share before any undersampling; its overall
+``traversable_share`` (every set but train12, a subset of train60) is the natural one too.
 """
 
 from __future__ import annotations
@@ -71,8 +77,9 @@ def balanced(rows: np.ndarray, label: np.ndarray, seed: int) -> np.ndarray:
     return np.sort(chosen)
 
 
-def assemble(set_name: str, names: list[str], per_terrain: dict[str, dict], cfg: DatasetConfig,
+def assemble(set_name: str, names: list[str], per_terrain: dict[str, dict],
              meta: dict) -> PatchSet:
+    """Every labeled patch of one set's terrains: the set in its natural class balance."""
     families = sorted({per_terrain[n]["family"] for n in names})
     parts = [per_terrain[n] for n in names]
     terrain = np.concatenate([np.full(len(p["label"]), i) for i, p in enumerate(parts)])
@@ -80,23 +87,32 @@ def assemble(set_name: str, names: list[str], per_terrain: dict[str, dict], cfg:
                              for p in parts])
     arrays = {key: np.concatenate([p[key] for p in parts])
               for key in ("patches", "label", "advancement", "pose")}
-    if cfg.balance == "undersample":
-        keep = balanced(np.arange(len(arrays["label"])), arrays["label"], cfg.seed)
-        arrays = {key: value[keep] for key, value in arrays.items()}
-        terrain, family = terrain[keep], family[keep]
     return PatchSet(**arrays, terrain=terrain, family=family,
-                    meta={**meta, "set": set_name, "terrains": names, "families": families})
+                    meta={**meta, "set": set_name, "terrains": names, "families": families,
+                          "balance": "none"})
 
 
-def balance_report(patch_set: PatchSet) -> dict:
+def undersampled(patch_set: PatchSet, seed: int) -> PatchSet:
+    """The set with its larger class undersampled (:func:`balanced`) to its smaller's size."""
+    keep = balanced(np.arange(len(patch_set)), patch_set.label, seed)
+    rows = {key: getattr(patch_set, key)[keep]
+            for key in ("patches", "label", "advancement", "terrain", "family", "pose")}
+    return PatchSet(**rows, meta={**patch_set.meta, "balance": "undersample"})
+
+
+def class_balance(label: np.ndarray) -> dict:
+    """Samples and traversable share of some labels."""
+    return {"samples": int(len(label)), "traversable_share": round(float(label.mean()), 4)}
+
+
+def balance_report(patch_set: PatchSet, natural: PatchSet) -> dict:
+    """The class balance of a set as stored, per family, and before any undersampling."""
     families = patch_set.meta["families"]
-    per_family = {}
-    for i, family in enumerate(families):
-        labels = patch_set.label[patch_set.family == i]
-        per_family[family] = {"samples": int(len(labels)),
-                              "traversable_share": round(float(labels.mean()), 4)}
-    return {"samples": len(patch_set), "traversable_share": round(patch_set.traversable_share, 4),
-            "families": per_family}
+    per_family = {family: class_balance(patch_set.label[patch_set.family == i])
+                  for i, family in enumerate(families)}
+    return {**class_balance(patch_set.label), "families": per_family,
+            "undersampled": patch_set.meta["balance"] == "undersample",
+            "natural": class_balance(natural.label)}
 
 
 def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
@@ -128,24 +144,26 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     digest = hashlib.sha256()
     for name in sorted(files):
         digest.update((rollout_dir / f"{name}{SUFFIX}").read_bytes())
-    meta = {"patch": asdict(cfg.patch), "label": asdict(cfg.label), "balance": cfg.balance,
+    meta = {"patch": asdict(cfg.patch), "label": asdict(cfg.label),
             "calibration": calibration, "rollouts_sha256": digest.hexdigest()}
 
     report: dict = {"calibration": calibration, "sets": {}}
     sets = {}
+    total = positives = 0  # natural, over every set but train12 (a subset of train60)
     for set_name, names in members.items():
-        patch_set = assemble(set_name, names, per_terrain, cfg, meta)
-        if len(patch_set) == 0 and cfg.balance == "undersample":
-            raise QuadtravError(f"{params}: dataset.balance", f"set '{set_name}' has samples of "
-                                "one class only: undersampling would leave none")
-        if len(patch_set) == 0:
+        natural = assemble(set_name, names, per_terrain, meta)
+        if len(natural) == 0:
             raise QuadtravError(f"{params}: dataset.sets", f"set '{set_name}' has no labeled "
                                 "samples (trials too short for the label window?)")
+        patch_set = undersampled(natural, cfg.seed) if cfg.undersamples(set_name) else natural
+        if len(patch_set) == 0:
+            raise QuadtravError(f"{params}: dataset.balance", f"set '{set_name}' has samples of "
+                                "one class only: undersampling would leave none")
         patch_set.save(out_dir / f"{set_name}{SUFFIX}")
         sets[set_name] = patch_set
-        report["sets"][set_name] = balance_report(patch_set)
-    total = sum(len(s) for s in sets.values() if s.meta["set"] != "train12")
-    positives = sum(int(s.label.sum()) for s in sets.values() if s.meta["set"] != "train12")
+        report["sets"][set_name] = balance_report(patch_set, natural)
+        if set_name != "train12":
+            total, positives = total + len(natural), positives + int(natural.label.sum())
     report["traversable_share"] = round(positives / max(total, 1), 4)
     write_json(metrics_file, report)
     first = next(iter(sets.values()))
@@ -164,9 +182,19 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         mlflow.log_artifact(str(metrics_file))
         mlflow.log_artifact(str(figure_file), artifact_path="figures")
     print("dataset: " + ", ".join(
-        f"{name} {stats['samples']} ({100 * stats['traversable_share']:.0f}% traversable)"
-        for name, stats in report["sets"].items()) + f" -> {out_dir}/ in {seconds:.0f} s")
+        f"{name} {set_summary(stats)}" for name, stats in report["sets"].items())
+        + f" -> {out_dir}/ in {seconds:.0f} s")
     return report
+
+
+def set_summary(stats: dict) -> str:
+    """``1000 (50% traversable, undersampled from 1600, 31%)``: a set's report in brief."""
+    line = f"{stats['samples']} ({100 * stats['traversable_share']:.0f}% traversable"
+    if stats["undersampled"]:
+        natural = stats["natural"]
+        line += (f", undersampled from {natural['samples']}, "
+                 f"{100 * natural['traversable_share']:.0f}%")
+    return line + ")"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -21,8 +21,9 @@ through the same steps as a test terrain in the pipeline, with the same code and
    yaw rate, record rate, end conditions or seed, label window or warm-up, calibration
    settings): then the calibration (:func:`quadtrav.dataset.calibrate.flat_advancement`)
    runs once here. Patches (:func:`quadtrav.dataset.patches.extract`) with
-   ``dataset.patch``, stored as float16 and balanced by ``dataset.balance`` as the dataset
-   stage stores and balances its sets.
+   ``dataset.patch``, stored as float16 as the dataset stage stores its sets. They are
+   evaluated on, so, like the stage's val and test sets, they keep their natural class
+   balance: ``dataset.balance`` undersamples training sets only.
 3. every classifier: the geometric baseline as the evaluate stage fitted it
    (``data/evaluation/geometric.json``) and each model of ``evaluate.models`` (or
    ``--model``), ``data/models/<model>/best.ckpt``; the metrics of
@@ -67,7 +68,6 @@ from quadtrav.dataset.labels import label_samples
 from quadtrav.dataset.patches import extract
 from quadtrav.dataset.records import PatchSet
 from quadtrav.dataset.stage import METRICS_FILE as DATASET_REPORT
-from quadtrav.dataset.stage import balanced
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
 from quadtrav.evaluate.map_stage import classifier_files, load_classifier
@@ -266,8 +266,9 @@ def rollouts_of(terrain: Terrain, setup: Setup, out_file: Path,
 
 def labeled_patches(terrain: Terrain, rollouts: TerrainRollouts, setup: Setup,
                     calib: dict[str, Any]) -> tuple[PatchSet, np.ndarray]:
-    """The terrain's labeled patches as the dataset stage cuts, stores and balances them,
-    and each patch's trial (for the bootstrap)."""
+    """The terrain's labeled patches as the dataset stage cuts and stores them, in their
+    natural class balance (never undersampled: they are evaluated on), and each patch's
+    trial (for the bootstrap)."""
     cfg = setup.dataset
     labels = label_samples(rollouts, cfg.label, float(calib["flat_advancement_m"]),
                            setup.rollouts.record_hz)
@@ -285,17 +286,10 @@ def labeled_patches(terrain: Terrain, rollouts: TerrainRollouts, setup: Setup,
         "pose": pose[:, [0, 1, 5]].astype(np.float32),
     }
     trial = rollouts.trial[labels.rows].astype(np.int64)
-    if cfg.balance == "undersample":
-        keep = balanced(np.arange(len(trial)), arrays["label"], cfg.seed)
-        if not len(keep):
-            raise QuadtravError(terrain.file, "samples of one class only: undersampling "
-                                              "(dataset.balance) would leave none")
-        arrays = {key: value[keep] for key, value in arrays.items()}
-        trial = trial[keep]
     zeros = np.zeros(len(trial), np.int16)
     meta = {"set": SET_NAME, "terrains": [terrain.name],
             "families": [str(terrain.heightmap.meta.get("family", "imported"))],
-            "patch": asdict(cfg.patch), "label": asdict(cfg.label), "balance": cfg.balance,
+            "patch": asdict(cfg.patch), "label": asdict(cfg.label), "balance": "none",
             "calibration": calib, "heightmap_file": str(terrain.file)}
     return PatchSet(**arrays, terrain=zeros, family=zeros, meta=meta), trial
 
