@@ -69,8 +69,10 @@ def test_new_data_or_code_retrains_and_unrelated_code_does_not(project, monkeypa
     grid = ["ablation.seeds=[0]", "ablation.max_samples=400", "ablation.epoch_samples=400"]
     checkpoint = Path("data/ablation") / CELL / "s0" / "best.ckpt"
 
+    earlier = len(cell_runs(isolated_mlflow, CELL))  # the session's store is shared
+
     def trained() -> int:
-        return len(cell_runs(isolated_mlflow, CELL))
+        return len(cell_runs(isolated_mlflow, CELL)) - earlier
 
     run(CELL, overrides=grid)
     assert trained() == 1
