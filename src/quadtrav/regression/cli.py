@@ -60,7 +60,10 @@ def parser() -> argparse.ArgumentParser:
     spread_help = "the profile with several seeds: how far each checked metric moves by chance"
     sub = commands.add_parser("spread", help=spread_help, description=spread_help)
     sub.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3],
-                     help="seeds of the rollouts and of training (0: the profile as is)")
+                     help="the seeds each --vary key takes in turn (0: the profile as is)")
+    sub.add_argument("--vary", nargs="+", default=list(spread.VARIED), metavar="KEY",
+                     help="the seed keys set to each seed (default: train.seed, what a new "
+                          "machine acts like; add rollouts.seed for a new draw of the data)")
     sub.add_argument("--workdir", type=Path, default=None,
                      help=f"one work directory per seed under it (default: <checkout>/"
                           f"{SPREAD_DIR})")
@@ -79,7 +82,7 @@ def main(argv: list[str] | None = None) -> None:
 
     if args.command == "spread":
         run_main(lambda: spread.run(root, args.workdir or root / SPREAD_DIR,
-                                    load_policy(policy_file), args.seeds))
+                                    load_policy(policy_file), args.seeds, args.vary))
         return
     reference_file = args.reference or root / REFERENCE_FILE
 
