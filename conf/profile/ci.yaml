@@ -43,7 +43,9 @@ evaluate:
     stride: 2                 # every 2nd sample: 0.2 m cells, 31 x 31 per map
 
 navigate:
-  episodes_per_terrain: 2     # 16 episodes per source on the 8 test terrains
+  episodes_per_terrain: 6     # 48 episodes per source on the 8 test terrains: one episode
+                              # is 2.1 points of success rate (with 16 it was 6.25, and a new
+                              # machine moved the rate by one episode); ~1.5 min on 2 cores
   timeout_s: 30.0             # 2-4 m pairs: successes took 7-8 s on average, none timed out
   workers: 0                  # one process per core; episodes do not depend on it
   episodes:
