@@ -1,7 +1,8 @@
-# The ablation grid of the CI profile (conf/profile/ci.yaml): the paper's two cells only, one
-# seed, a small budget, so that the compare stage runs end to end in about a minute. The cell
+# The ablation grid of the CI profile (conf/profile/ci.yaml): the paper's two cells only, three
+# seeds, a small budget, so that the compare stage runs end to end in about a minute. The cell
 # names are the default grid's, which evaluate.paper refers to.
-seeds: [0]              # the default first seed; one is enough to check the stage runs
+seeds: [0, 1, 2]        # three seeds: the CI regression check reads each cell's mean over
+                        # them (reports/comparison.json), a steadier figure than one run
 max_samples: 20000      # a quarter of the CI headline budget (train.max_samples)
 epoch_samples: 10000    # two validation checks per run, as in the default grid
 patience: 2             # no early stop within the budget: the better check counts

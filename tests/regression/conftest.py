@@ -23,7 +23,10 @@ def ci_params() -> str:
 
 
 def write_metrics(workdir: Path, improved: float = 0.80, baseline: float = 0.75,
-                  geometric: float = 0.70, success: float = 0.5) -> None:
+                  geometric: float = 0.70, success: float = 0.5,
+                  cell: float | None = None) -> None:
+    """The metrics files the checks read; the improved ablation cell's mean over seeds is
+    ``cell`` (default: the improved CNN's accuracy)."""
     for name, accuracy in (("improved", improved), ("baseline", baseline),
                            ("geometric", geometric)):
         path = workdir / "reports/metrics" / f"{name}.json"
@@ -32,6 +35,8 @@ def write_metrics(workdir: Path, improved: float = 0.80, baseline: float = 0.75,
     sources = {name: {"success_rate": success, "episodes": 16}
                for name in ("none", "geometric", "baseline", "improved")}
     (workdir / "reports/navigation.json").write_text(json.dumps({"sources": sources}))
+    cells = {"improved-train60-adam": {"mean": {"accuracy": improved if cell is None else cell}}}
+    (workdir / "reports/comparison.json").write_text(json.dumps({"cells": cells}))
 
 
 @pytest.fixture
@@ -48,6 +53,6 @@ def setup(tmp_path: Path, ci_params: str) -> dict[str, Path]:
     reference.write_text(json.dumps({
         "profile": PROFILE, "commit": "abc123", "measured_at": "2026-01-01T00:00:00+00:00",
         "metrics": {"improved_accuracy": 0.80, "baseline_accuracy": 0.75,
-                    "navigation_success_improved": 0.5},
+                    "improved_cell_accuracy": 0.80, "navigation_success_improved": 0.5},
     }))
     return {"workdir": workdir, "policy": policy, "reference": reference}

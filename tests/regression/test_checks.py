@@ -34,9 +34,9 @@ def test_equal_numbers_pass_and_write_the_table(setup, capsys):
     assert "| check | metric | reference | measured | change | tolerance | result |" in out
     assert "FAIL" not in out
     table = (setup["workdir"] / "regression.md").read_text()
-    assert "all 5 checks passed" in table and "| `improved_accuracy` |" in table
+    assert "all 6 checks passed" in table and "| `improved_accuracy` |" in table
     result = json.loads((setup["workdir"] / "regression.json").read_text())
-    assert result["passed"] is True and len(result["checks"]) == 5
+    assert result["passed"] is True and len(result["checks"]) == 6
 
 
 def test_a_drop_within_tolerance_passes(setup):
@@ -47,7 +47,8 @@ def test_a_drop_within_tolerance_passes(setup):
 
 def test_improved_accuracy_drop_beyond_tolerance_fails(setup, capsys):
     tolerance = _policy_check(setup, "improved_accuracy")["tolerance"]
-    write_metrics(setup["workdir"], improved=0.80 - tolerance - 0.005)
+    write_metrics(setup["workdir"], improved=0.80 - tolerance - 0.005, baseline=0.60, cell=0.80)
+    _write_references(setup, baseline_accuracy=0.60)  # only the headline figure falls
     assert check(setup) == 1
     captured = capsys.readouterr()
     failed = [line for line in captured.err.splitlines() if "FAIL" in line]
@@ -67,6 +68,14 @@ def test_improved_not_above_baseline_fails(setup, capsys):
     assert len(failed) == 1, failed
     assert failed[0].startswith("regression: FAIL improved_beats_baseline: "), failed[0]
     assert "baseline.accuracy 80.00%" in failed[0] and "+0.00 points" in failed[0]
+
+
+def test_the_improved_cells_mean_falling_fails(setup, capsys):
+    tolerance = _policy_check(setup, "improved_cell_accuracy")["tolerance"]
+    write_metrics(setup["workdir"], cell=0.80 - tolerance - 0.005)
+    assert check(setup) == 1
+    failed = [line for line in capsys.readouterr().err.splitlines() if "FAIL" in line]
+    assert len(failed) == 1 and "improved_cell_accuracy" in failed[0], failed
 
 
 def test_navigation_success_falling_fails(setup, capsys):
@@ -110,6 +119,7 @@ def test_update_rewrites_the_references_and_leaves_the_policy(setup, capsys):
     written = json.loads(setup["reference"].read_text())
     assert written["profile"] == "ci" and written["commit"] and written["measured_at"]
     assert written["metrics"] == {"improved_accuracy": 0.70, "baseline_accuracy": 0.65,
+                                  "improved_cell_accuracy": 0.70,
                                   "navigation_success_improved": 0.25}
     assert setup["policy"].read_bytes() == policy_before
     assert check(setup) == 0  # the new references hold

@@ -38,7 +38,8 @@ def test_the_ci_profile_composes_small_and_passes_every_stage_validation():
     default = compose()
     assert rollouts.simulated_s_per_map < default.rollouts.simulated_s_per_map
     assert train.max_samples < default.train.max_samples
-    assert len(ablation.cells) == 2 and len(ablation.seeds) == 1
+    assert len(ablation.cells) == 2
+    assert ablation.seeds == list(default.ablation.seeds)  # the default grid's seeds, not picked
     for key in ("terrain.sets.train60.seed", "terrain.sets.val.seed", "terrain.sets.test.seed",
                 "rollouts.seed", "dataset.seed", "train.seed", "evaluate.bootstrap.seed",
                 "navigate.seed"):  # seeds stay at their defaults: none is picked to pass
