@@ -4,7 +4,6 @@ changes, and never for code it does not run."""
 
 from __future__ import annotations
 
-import shlex
 from pathlib import Path
 
 import pytest
@@ -13,6 +12,7 @@ import yaml
 from quadtrav.fingerprint import (
     closure_files,
     code_sha256,
+    command_module,
     dependency_paths,
     entry_module,
     import_closure,
@@ -27,12 +27,6 @@ def stages() -> dict[str, dict]:
     """Each stage of dvc.yaml (a foreach stage by its ``do`` body)."""
     raw = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
     return {name: stage.get("do", stage) for name, stage in raw.items()}
-
-
-def command_module(cmd: str) -> str:
-    words = shlex.split(cmd)
-    assert words[:2] == ["python", "-m"], f"stage command {cmd!r} is not `python -m MODULE`"
-    return entry_module(words[2])
 
 
 def code_deps(stage: dict) -> list[str]:

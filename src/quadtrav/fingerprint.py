@@ -185,17 +185,26 @@ def fingerprint(parts: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def command_module(cmd: str) -> str:
+    """The module a stage command ``python -m MODULE [args]`` runs (a package's
+    ``__main__``); ValueError for a command of another form."""
+    import shlex
+
+    words = shlex.split(cmd)
+    if words[:2] != ["python", "-m"] or len(words) < 3:
+        raise ValueError(f"stage command {cmd!r} is not `python -m MODULE ...`")
+    return entry_module(words[2])
+
+
 def update_dvc_yaml(path: Path) -> list[str]:
     """Rewrite each stage's code deps in ``path`` (a dvc.yaml whose stages run ``python -m
     quadtrav...``) as :func:`dependency_paths` of its command, in place of the ``src/quadtrav``
     lines it lists, leaving every other line and comment as it is. Returns the stages whose
     deps changed."""
-    import shlex
-
     import yaml
 
     raw = yaml.safe_load(path.read_text())["stages"]
-    wanted = {name: dependency_paths(entry_module(shlex.split(stage.get("do", stage)["cmd"])[2]))
+    wanted = {name: dependency_paths(command_module(stage.get("do", stage)["cmd"]))
               for name, stage in raw.items()}
     prefix = f"src/{PACKAGE}"
     out: list[str] = []
