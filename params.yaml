@@ -104,8 +104,17 @@ robot:
     body_inertia: [0.9, 2.5, 2.8]
     friction_coef: 0.6
     slope_follow: 0.6
+    stance: mpc
     ground_filter: 5.0
     height_filter: 6.0
+  mpc:
+    horizon: 10
+    dt: 0.04
+    decimation: 2
+    weights: [200.0, 200.0, 50.0, 0.0, 0.0, 200.0, 2.0, 2.0, 2.0, 20.0, 20.0, 5.0]
+    force_weight: 1.0e-05
+    f_min: 5.0
+    f_max: 600.0
 rollouts:
   seed: 0
   sets: [train60, train12, val, test]

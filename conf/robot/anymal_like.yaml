@@ -60,7 +60,8 @@ gait:
   search_depth: 0.15               # m, max extra extension while searching
   contact_threshold: 15.0          # N, touch-sensor force counted as contact
   stop_threshold: 0.02             # |v| (m/s) and |w| (rad/s) below which the robot stands still
-  # virtual-model stance controller (body wrench distributed over stance feet)
+  # virtual-model stance controller (gait.stance: virtual_model; ki_xy / kv_xy also sets the MPC's
+  # velocity integral action, friction_coef its cones)
   kp_height: 60.0                  # 1/s^2
   kd_height: 12.0                  # 1/s
   kv_xy: 3.0                       # 1/s, horizontal velocity tracking
@@ -75,5 +76,18 @@ gait:
   body_inertia: [0.9, 2.5, 2.8]    # kg m^2, approx. whole-body inertia (roll, pitch, yaw)
   friction_coef: 0.6               # friction cone used to clip planned foot forces
   slope_follow: 0.6                # fraction of estimated ground pitch/roll adopted by the body
+  stance: mpc                      # stance forces: mpc (convex MPC below) or virtual_model (PD wrench, least squares)
   ground_filter: 5.0               # 1/s, low-pass rate of the ground height / slope estimate
   height_filter: 6.0               # 1/s, low-pass rate of the body height target
+
+# Convex model-predictive stance control (quadtrav.robot.mpc): single rigid body, pyramid
+# friction cones around the estimated ground normal (gait.friction_coef), solved with DAQP.
+mpc:
+  horizon: 10                      # prediction steps
+  dt: 0.04                         # s, prediction step (horizon 0.4 s = half a trot cycle)
+  decimation: 2                    # controller ticks per QP (2 x 0.01 s = 50 Hz); forces held between
+  # state-error weights: roll, pitch, yaw, x, y, z, omega x, y, z, velocity x, y, z
+  weights: [200.0, 200.0, 50.0, 0.0, 0.0, 200.0, 2.0, 2.0, 2.0, 20.0, 20.0, 5.0]
+  force_weight: 1.0e-5             # weight on |f|^2 (N^-2)
+  f_min: 5.0                       # N, least normal force of a stance foot
+  f_max: 600.0                     # N, largest normal force of a stance foot

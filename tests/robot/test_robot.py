@@ -6,6 +6,8 @@ under a minute on two CPU cores.
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -122,16 +124,34 @@ def test_stands_still(cfg):
 
 
 def test_walks_forward(cfg):
+    """10 s at 0.45 m/s after standing: at least 95% of the commanded speed once up to
+    speed, roll and pitch within +-3 degrees all the way (the envelope's flat-ground bound)."""
     yaw = 0.3
     batch = RobotBatch(cfg, [model_of(cfg, flat_map(10, 6))])
     batch.place(np.array([[1.5, 2.0, yaw]]))
     poses = run(batch, 0.45, 0.0, ticks_for(cfg, 10.0))
-    moved = poses[-1, 0, :2] - poses[0, 0, :2]
-    assert moved @ [np.cos(yaw), np.sin(yaw)] >= 3.0
-    # upright all the way (the trot rolls the base by up to ~15 deg each stride; the rollout
-    # stage counts a fall from 50 deg)
-    assert tilt_deg(poses[:, 0, 3:]).max() < 30.0
-    assert poses[:, 0, 2].min() > cfg.gait.height - 0.1
+    heading = np.array([np.cos(yaw), np.sin(yaw)])
+    settled = ticks_for(cfg, 5.0)
+    speed = (poses[-1, 0, :2] - poses[settled, 0, :2]) @ heading / 5.0
+    assert speed >= 0.95 * 0.45
+    assert tilt_deg(poses[:, 0, 3:]).max() < 3.0
+    assert np.abs(poses[:, 0, 2] - cfg.gait.height).max() < 0.03
+
+
+def test_virtual_model_stance_still_walks(cfg):
+    """The former stance controller stays selectable (gait.stance) for comparison."""
+    vmc = dataclasses.replace(cfg, gait=dataclasses.replace(cfg.gait, stance="virtual_model"))
+    batch = RobotBatch(vmc, [model_of(vmc, flat_map(8, 4))])
+    batch.place(np.array([[1.5, 2.0, 0.0]]))
+    poses = run(batch, 0.45, 0.0, ticks_for(vmc, 6.0))
+    assert poses[-1, 0, 0] - poses[0, 0, 0] > 2.0
+    assert tilt_deg(poses[:, 0, 3:]).max() < 30.0  # it rolls about 14 degrees each stride
+
+
+def test_unknown_stance_controller_is_refused(cfg):
+    bad = dataclasses.replace(cfg, gait=dataclasses.replace(cfg.gait, stance="magic"))
+    with pytest.raises(ValueError, match="gait.stance"):
+        TrotController(bad, 1)
 
 
 def test_wall_blocks(cfg):

@@ -100,8 +100,20 @@ class GaitParams:
     body_inertia: Vec3
     friction_coef: float
     slope_follow: float
+    stance: str
     ground_filter: float
     height_filter: float
+
+
+@dataclass(frozen=True)
+class MpcParams:
+    horizon: int
+    dt: float
+    decimation: int
+    weights: tuple[float, ...]
+    force_weight: float
+    f_min: float
+    f_max: float
 
 
 @dataclass(frozen=True)
@@ -112,6 +124,7 @@ class RobotConfig:
     actuator: ActuatorParams
     sim: SimParams
     gait: GaitParams
+    mpc: MpcParams
 
     @property
     def total_mass(self) -> float:
@@ -162,4 +175,5 @@ _SECTIONS: dict[str, type] = {
     "actuator": ActuatorParams,
     "sim": SimParams,
     "gait": GaitParams,
+    "mpc": MpcParams,
 }

@@ -24,12 +24,22 @@ gravity, x along the base heading. Per tick:
    recorded while it is in loaded stance. Their mean sets the body height
    target; front/hind and left/right differences give a ground pitch / roll
    estimate of which the body adopts the fraction ``slope_follow``.
-4. **Stance: virtual model.** A body wrench from PD laws on height, roll and
-   pitch, PI feedback on the horizontal velocity, PD on heading (the yaw-rate
-   command integrated) and yaw rate, plus weight support, is distributed over
+4. **Stance forces: convex MPC** (``gait.stance: mpc``, :mod:`quadtrav.robot.mpc`). Every
+   ``mpc.decimation`` ticks (50 Hz) one QP per robot plans the stance-foot forces over a
+   horizon of ``mpc.horizon`` steps of ``mpc.dt`` (half a trot cycle) for a single rigid
+   body: references for height (above the stance-foot ground estimate, climbing with the
+   estimated ground pitch), roll and pitch (the slope estimate), heading (the yaw-rate
+   command integrated), yaw rate and horizontal velocity (with the integral of its error
+   as in the virtual model); the contact schedule comes from the gait clock, the feet
+   loaded now hold until their scheduled lift-off, landing feet are put at their nominal
+   place ahead of the predicted base; friction pyramids are built around the estimated
+   ground normal. The first step's forces are held until the next solve (zero for a foot
+   that lifts). The former **virtual model** (``gait.stance: virtual_model``) stays for
+   comparison: a body wrench from PD laws on height, roll and pitch, PI feedback on the
+   horizontal velocity, PD on heading and yaw rate, plus weight support, distributed over
    the loaded stance feet by a regularised least-squares solve of
-   ``sum f_i = F, sum r_i x f_i = M``; forces are clipped to a friction cone,
-   and mapped to joint torques ``-J^T f``.
+   ``sum f_i = F, sum r_i x f_i = M`` and clipped to a friction cone. Either way the
+   forces map to joint torques ``-J^T f``.
    Because the forces are computed in H they stay gravity-aligned on slopes.
    The stance joint targets put the feet where they are now (shifted back by
    ``stance_feedforward`` ticks of commanded motion), seen from a body at the
@@ -56,6 +66,7 @@ import numpy as np
 
 from .config import RobotConfig
 from .kinematics import SIGN_Y, LegGeometry, forward, inverse
+from .mpc import NX, ConvexMpc
 
 GRAVITY = 9.81
 # gait phase offsets of LF, RF, LH, RH for a trot
@@ -64,7 +75,9 @@ _FRONT, _HIND, _LEFT, _RIGHT = [0, 1], [2, 3], [0, 2], [1, 3]
 _REG = 1e-4  # relative regularisation of the force-distribution solve
 # per-robot controller memory: arrays of leading dimension K that act() updates
 STATE_FIELDS = ("phase", "swinging", "stumbled", "prev_sched_swing", "p_liftoff", "p_swing_end",
-                "search", "ground", "height_target", "slope", "v_integral", "yaw_target")
+                "search", "ground", "height_target", "slope", "v_integral", "yaw_target",
+                "mpc_force", "mpc_countdown")
+STANCE_CONTROLLERS = ("mpc", "virtual_model")
 
 
 @dataclass
@@ -150,6 +163,13 @@ class TrotController:
         self.slope = np.zeros((n, 2))  # ground roll, pitch estimates
         self.v_integral = np.zeros((n, 2))
         self.yaw_target = np.zeros(n)
+        if g.stance not in STANCE_CONTROLLERS:
+            raise ValueError(f"gait.stance must be one of {STANCE_CONTROLLERS}, got {g.stance!r}")
+        self.mpc = ConvexMpc(cfg.mpc, self.mass, self.inertia, GRAVITY) \
+            if g.stance == "mpc" else None
+        self.mpc_force = np.zeros((n, 4, 3))  # forces of the last QP, held between solves
+        self.mpc_countdown = np.zeros(n, np.int64)  # ticks until a robot's next QP
+        self.mpc_failures = 0  # QPs that found no solution (the robot then keeps its forces)
 
     def reset(self, state: RobotState, mask: np.ndarray | None = None) -> None:
         """(Re)initialise the robots selected by ``mask`` (all by default) from ``state``."""
@@ -169,6 +189,8 @@ class TrotController:
         self.yaw_target[m] = np.arctan2(rz_t[:, 0, 1], rz_t[:, 0, 0])[m]
         self.p_liftoff[m] = feet_w[m]
         self.p_swing_end[m] = feet_w[m]
+        self.mpc_force[m] = 0.0
+        self.mpc_countdown[m] = 0
 
     def snapshot(self, mask: np.ndarray) -> dict[str, np.ndarray]:
         """Copies of the controller memory of the robots selected by ``mask``."""
@@ -265,8 +287,12 @@ class TrotController:
             g.kp_attitude * (pitch_des - pitch) - g.kd_attitude * omega[:, 1],
             g.kp_yaw * heading_err + g.kd_yaw * (w_cmd - omega[:, 2]),
         ], axis=1)
-        wrench = np.concatenate([force, moment], axis=1)
-        f_h = self._distribute(wrench, p_h, loaded, g.friction_coef)
+        if self.mpc is None:
+            wrench = np.concatenate([force, moment], axis=1)
+            f_h = self._distribute(wrench, p_h, loaded, g.friction_coef)
+        else:
+            f_h = self._mpc_forces(p_h, loaded, roll, pitch, roll_des, pitch_des, heading_err,
+                                   omega, vel, zb, v_cmd, w_cmd)
         f_b = np.einsum("kji,klj->kli", r_rp, f_h)
         tau = -np.einsum("klji,klj->kli", jac, f_b)
 
@@ -291,6 +317,74 @@ class TrotController:
                          np.einsum("kji,klj->kli", r_rp, target))
         q_tgt = inverse(self.geo, tgt_b)
         return (q_tgt + tau / self.kp).reshape(n, 12)
+
+    def _mpc_forces(self, p_h, loaded, roll, pitch, roll_des, pitch_des, heading_err, omega,
+                    vel, zb, v_cmd, w_cmd):
+        """Stance forces (K, 4, 3) in H from the convex MPC, re-planned every
+        ``mpc.decimation`` ticks per robot and held in between (zero for feet that lifted)."""
+        p = self.cfg.mpc
+        due = self.mpc_countdown <= 0
+        self.mpc_countdown = np.where(due, p.decimation, self.mpc_countdown) - 1
+        if due.any():
+            r = np.flatnonzero(due)
+            self.mpc_force[r] = self._plan(
+                r, p_h[r], loaded[r], roll[r], pitch[r], roll_des[r], pitch_des[r],
+                heading_err[r], omega[r], vel[r], zb[r], v_cmd[r], w_cmd[r])
+        return self.mpc_force * loaded[..., None]
+
+    def _plan(self, r, p_h, loaded, roll, pitch, roll_des, pitch_des, heading_err, omega, vel,
+              zb, v_cmd, w_cmd):
+        """One QP for each robot of index array ``r`` (arguments already selected)."""
+        g, p = self.cfg.gait, self.cfg.mpc
+        k, n = len(r), p.horizon
+        t = p.dt * np.arange(n + 1)  # times of x_0..x_N
+        # reference: heading and speed as commanded, height and attitude from the terrain
+        # estimate, climbing with the estimated ground pitch
+        climb = -v_cmd * np.tan(self.slope[r, 1])
+        ref = np.zeros((k, n + 1, NX))
+        ref[..., 0] = roll_des[:, None]
+        ref[..., 1] = pitch_des[:, None]
+        ref[..., 2] = heading_err[:, None] + w_cmd[:, None] * t
+        ref[..., 3] = v_cmd[:, None] * t
+        ref[..., 5] = (self.height_target[r] - zb)[:, None] + climb[:, None] * t
+        ref[..., 8] = w_cmd[:, None]
+        # integral action on the horizontal velocity, as in the virtual model (ki / kv of it)
+        v_ref = np.stack([v_cmd, np.zeros(k)], axis=1) + g.ki_xy / g.kv_xy * self.v_integral[r]
+        ref[..., 9:11] = v_ref[:, None, :]
+        ref[..., 11] = climb[:, None]
+        ref[..., 12] = 1.0
+        x0 = np.zeros((k, NX))
+        x0[:, 0], x0[:, 1] = roll, pitch
+        x0[:, 6:9], x0[:, 9:12], x0[:, 12] = omega, vel, 1.0
+        # contact schedule of the input steps 0..N-1: the feet loaded now stay loaded until
+        # their next scheduled lift-off; other feet carry load when the gait schedules stance
+        leg_phase = (self.phase[r, None, None] + t[None, :n, None] / g.period
+                     + TROT_OFFSETS) % 1.0
+        sched = leg_phase < g.duty  # (k, N, 4)
+        prev = np.concatenate([sched[:, :1], sched[:, :-1]], axis=1)
+        lifted = np.cumsum(~sched & prev, axis=1) > 0
+        lifted[:, 0] = False
+        holding = loaded[:, None, :] & ~lifted
+        stance = holding | (sched & ~holding & (lifted | ~loaded[:, None, :]))
+        stance[:, 0] = loaded
+        # where each foot is: a held foot where it is now; a foot that lands within the
+        # horizon at its nominal place ahead of the predicted base, on the ground it last had
+        com = np.zeros((k, n, 3))
+        com[..., 0] = v_cmd[:, None] * t[:n]
+        com[..., 2] = climb[:, None] * t[:n]
+        landing = stance & ~holding
+        first = np.argmax(landing, axis=1)  # (k, 4) step of the first landing
+        com_land = np.take_along_axis(com[:, :, None, :], first[:, None, :, None], axis=1)[:, 0]
+        td = np.empty((k, 4, 3))
+        td[..., :2] = com_land[..., :2] + self.nominal[None, :, :2]
+        td[..., 0] += (0.5 * self.t_stance * v_cmd)[:, None]
+        td[..., 2] = self.ground[r] - zb[:, None]
+        feet = np.where(holding[..., None], p_h[:, None], td[:, None]) - com[:, :, None, :]
+        normal = _roll_pitch_mat(self.slope[r, 0], self.slope[r, 1])[..., :, 2]
+        forces, failed = self.mpc.forces(x0, ref[:, 1:], feet, stance, normal, g.friction_coef)
+        self.mpc_failures += int(failed.sum())
+        forces[failed] = self.mpc_force[r[failed]]
+        return forces
 
     def _swing_targets(self, p_h, r_rp, rz_t, s, vel, v_cmd, w_cmd, base_pos):
         """Swing foot targets in H; the path is planned in world coordinates so the foot
