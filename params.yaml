@@ -128,7 +128,7 @@ rollouts:
   start_margin_m: 1.0
   batch_size: 48
   workers: 0
-  end: {edge_margin_m: 0.6, min_height_m: 0.22, max_tilt_deg: 50.0, max_speed_mps: 5.0}
+  end: {edge_margin_m: 0.6, max_tilt_deg: 50.0, max_speed_mps: 5.0}
 dataset:
   sets: [train60, train12, val, test]
   label: {window_s: 1.5, threshold_share: 0.5, warmup_s: 1.0}

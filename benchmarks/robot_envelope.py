@@ -20,7 +20,7 @@ Each seed jitters the start (x by up to +-0.15 m, y by +-0.25 m, yaw by +-0.1 ra
 records the distance covered along the initial heading, whether the base passed the
 feature (crossed a line beyond it: 0.5 m past the step edge or the box, 2 m into the slope
 or the rough ground) and whether the robot fell, by the rollout stage's own end criteria
-(``quadtrav.rollouts.trials.end_reasons``: base too low above the ground or too tilted). A
+(``quadtrav.rollouts.trials.end_reasons``: the body touches the terrain or tilts too far). A
 run stops at a fall; the distance is then the distance at the fall.
 
 Flat ground gives the reference: distance in 10 s and the mean forward speed over the last
@@ -152,7 +152,8 @@ def simulate(robot: RobotConfig, rollouts: RolloutsConfig, maps: list[Heightmap]
         reason = np.full(k, -1)
         for j in np.unique(map_of):
             rows = map_of == j
-            reason[rows] = end_reasons(pose[rows], velocity[rows], maps[j], rollouts)
+            reason[rows] = end_reasons(pose[rows], velocity[rows], state.body_contact[rows],
+                                       maps[j], rollouts)
         stop = running & (reason >= 0)
         end_tick[stop], end_reason[stop] = t, reason[stop]
         running &= ~stop
@@ -369,7 +370,7 @@ def main() -> None:
         "corridor_m": [LENGTH, WIDTH], "start_x_m": START_X, "feature_x_m": FEATURE_X,
         "start_jitter": {"dx_m": JITTER[0], "dy_m": JITTER[1], "dyaw_rad": JITTER[2]},
         "box_depth_m": BOX_DEPTH, "rough_cell_m": ROUGH_CELL, "rough_ramp_m": ROUGH_RAMP,
-        "fall_criteria": {"min_height_m": rollouts.end.min_height_m,
+        "fall_criteria": {"body_touches_terrain": True,
                           "max_tilt_deg": rollouts.end.max_tilt_deg},
         "robot": robot.name, "robot_mass_kg": round(robot.total_mass, 3),
     }

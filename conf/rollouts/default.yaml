@@ -19,6 +19,5 @@ batch_size: 48      # trials stepped in lockstep per process (32+ amortise the c
 workers: 0          # processes; 0 = one per core
 end:
   edge_margin_m: 0.6
-  min_height_m: 0.22
-  max_tilt_deg: 50.0
+  max_tilt_deg: 50.0     # falls: roll or pitch beyond this, or the body (base) touches the terrain
   max_speed_mps: 5.0

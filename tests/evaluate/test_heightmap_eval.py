@@ -160,7 +160,7 @@ def test_the_stored_calibration_is_used_only_where_it_applies(project):
     setup = load_setup(project / "params.yaml", [], None)
     assert stored_calibration(report, setup, [])["flat_advancement_m"] == 0.6573
     assert stored_calibration(report, setup, ["rollouts.trials_per_map=2"]) is not None
-    for override in ("robot.gait.period=0.7", "rollouts.end.min_height_m=0.2",
+    for override in ("robot.gait.period=0.7", "rollouts.end.max_tilt_deg=45",
                      "dataset.label.window_s=1.5", "dataset.calibration.robots=2"):
         assert stored_calibration(report, setup, [override]) is None, override
     assert stored_calibration(project / "missing.json", setup, []) is None

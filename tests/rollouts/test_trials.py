@@ -5,10 +5,16 @@ import pytest
 
 from quadtrav.config import compose
 from quadtrav.heightmap import Heightmap
-from quadtrav.robot import RobotConfig
+from quadtrav.robot import RobotBatch, RobotConfig, build_model
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.records import END_REASONS
-from quadtrav.rollouts.trials import end_reasons, start_poses, walk_terrain
+from quadtrav.rollouts.trials import (
+    base_pose,
+    base_velocity,
+    end_reasons,
+    start_poses,
+    walk_terrain,
+)
 
 
 @pytest.fixture(scope="module")
@@ -42,14 +48,56 @@ def test_end_reasons():
     pose = np.array([
         [3.0, 3.0, 0.48, 0.0, 0.0, 0.0],         # walking
         [0.3, 3.0, 0.48, 0.0, 0.0, 0.0],         # near the edge
-        [3.0, 3.0, 0.15, 0.0, 0.0, 0.0],         # base on the ground
+        [3.0, 3.0, 0.15, 0.0, 0.0, 0.0],         # body on the ground
+        [3.0, 3.0, 0.15, 0.0, 0.0, 0.0],         # as low, but clear of the ground (crouched)
         [3.0, 3.0, 0.48, 1.2, 0.0, 0.0],         # rolled over
         [3.0, 3.0, np.nan, 0.0, 0.0, 0.0],       # blew up
     ])
-    velocity = np.zeros((5, 4))
+    velocity = np.zeros((6, 4))
+    body_contact = np.array([False, False, True, False, False, False])
     reasons = [END_REASONS[r] if r >= 0 else None
-               for r in end_reasons(pose, velocity, flat(), cfg)]
-    assert reasons == [None, "left_map", "fell", "fell", "unstable"]
+               for r in end_reasons(pose, velocity, body_contact, flat(), cfg)]
+    assert reasons == [None, "left_map", "fell", None, "fell", "unstable"]
+
+
+def bar_under_the_belly(height: float) -> Heightmap:
+    """A 6 m map with a 0.1 m wide bar of ``height`` across x = 3 m, between the feet of a
+    robot standing at (3, 3) facing +x."""
+    hm = flat(resolution=0.05)
+    xs = np.arange(hm.shape[1]) * hm.resolution
+    heights = hm.heights.copy()
+    heights[:, np.abs(xs - 3.0) <= 0.05] = height
+    return Heightmap(heights, hm.resolution, {"name": f"bar{height:g}"})
+
+
+def stand_over(robot: RobotConfig, hm: Heightmap, seconds: float = 2.0) -> list[int]:
+    """End reasons, tick by tick, of a robot standing still over the middle of ``hm``."""
+    batch = RobotBatch(robot, [build_model(robot, hm.heights, hm.resolution)])
+    batch.place(np.array([[3.0, 3.0, 0.0]]))
+    reasons = []
+    for _ in range(int(round(seconds / robot.control_dt))):
+        batch.step(0.0, 0.0)
+        state = batch.state()
+        reasons.append(int(end_reasons(base_pose(state), base_velocity(state),
+                                       state.body_contact, hm, short())[0]))
+    return reasons
+
+
+def test_a_bar_under_the_belly_is_not_a_fall(robot):
+    """The base centre is 0.18 m above a 0.30 m bar (a base-height rule would call that a
+    fall), but the body clears it: the robot stands on, no fall."""
+    hm = bar_under_the_belly(0.30)
+    reasons = stand_over(robot, hm)
+    assert set(reasons) == {-1}
+    batch = RobotBatch(robot, [build_model(robot, hm.heights, hm.resolution)])
+    batch.place(np.array([[3.0, 3.0, 0.0]]))
+    assert batch.state().base_pos[0, 2] - 0.30 < 0.22
+
+
+def test_the_body_on_the_terrain_is_a_fall(robot):
+    """A block under the belly higher than the body's underside: the body rests on it."""
+    reasons = stand_over(robot, bar_under_the_belly(0.45), seconds=0.5)
+    assert END_REASONS[reasons[0]] == "fell"
 
 
 def test_same_seed_same_trajectory(robot):

@@ -244,7 +244,8 @@ def navigate_terrain(heightmap: Heightmap, robot: RobotConfig, dwa: DWAConfig,
             moved = np.hypot(*(new_pose[:, :2] - pose[:, :2]).T)
             path[running] += np.nan_to_num(moved[running])
             pose = np.where(running[:, None], new_pose, pose)
-            reasons = end_reasons(pose, base_velocity(state), heightmap, end_cfg)
+            reasons = end_reasons(pose, base_velocity(state), state.body_contact, heightmap,
+                                  end_cfg)
             reached = np.hypot(*(goals - pose[:, :2]).T) <= dwa.goal_tolerance
             for i in np.flatnonzero(running):
                 if reasons[i] >= 0:

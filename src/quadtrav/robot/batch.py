@@ -35,6 +35,9 @@ class RobotBatch:
         self._qpos = np.zeros((k, self.models[0].nq))
         self._qvel = np.zeros((k, self.models[0].nv))
         self._touch = np.zeros((k, 4))
+        self._body_contact = np.zeros(k, bool)
+        self._base_geoms = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "base")
+                            for m in self.models]
 
     @property
     def size(self) -> int:
@@ -62,12 +65,18 @@ class RobotBatch:
             qpos[i] = d.qpos
             qvel[i] = d.qvel
             touch[i] = d.sensordata
+            # the base geom collides with terrain geoms only (robot geoms never collide
+            # with each other), so any contact of it is the body on the ground
+            base = self._base_geoms[i]
+            contact = d.contact
+            self._body_contact[i] = bool(np.any((contact.geom1 == base) |
+                                                (contact.geom2 == base)))
         k = self.size
         return RobotState(
             base_pos=qpos[:, 0:3], base_quat=qpos[:, 3:7],
             base_linvel=qvel[:, 0:3], base_angvel=qvel[:, 3:6],
             q=qpos[:, 7:19].reshape(k, 4, 3), qd=qvel[:, 6:18].reshape(k, 4, 3),
-            touch=touch)
+            touch=touch, body_contact=self._body_contact)
 
     def step(self, v_cmd, w_cmd, active: np.ndarray | None = None) -> RobotState:
         """One control tick; returns the state the command was computed from.

@@ -91,6 +91,7 @@ class RobotState:
     q: np.ndarray  # (K, 4, 3) joint angles per leg
     qd: np.ndarray  # (K, 4, 3)
     touch: np.ndarray  # (K, 4) foot normal force (N)
+    body_contact: np.ndarray  # (K,) the base touches the terrain (not a controller input)
 
 
 def quat_to_mat(q: np.ndarray) -> np.ndarray:

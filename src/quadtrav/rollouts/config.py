@@ -11,8 +11,6 @@ class EndConfig:
 
     edge_margin_m: float = 0.6
     """Leaves the map: the base comes within this distance of the map's edge."""
-    min_height_m: float = 0.22
-    """Falls: the base drops below this height above the ground under it."""
     max_tilt_deg: float = 50.0
     """Falls: roll or pitch beyond this."""
     max_speed_mps: float = 5.0

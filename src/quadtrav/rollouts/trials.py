@@ -54,18 +54,21 @@ def base_velocity(state: RobotState) -> np.ndarray:
     return np.column_stack([state.base_linvel, yaw_rate])
 
 
-def end_reasons(pose: np.ndarray, velocity: np.ndarray, heightmap: Heightmap,
-                cfg: RolloutsConfig) -> np.ndarray:
-    """(K,) the reason each robot's trial must end now, or -1 to go on."""
+def end_reasons(pose: np.ndarray, velocity: np.ndarray, body_contact: np.ndarray,
+                heightmap: Heightmap, cfg: RolloutsConfig) -> np.ndarray:
+    """(K,) the reason each robot's trial must end now, or -1 to go on.
+
+    A robot falls when its body touches the terrain (``body_contact``, from the simulator's
+    contacts) or tilts beyond ``end.max_tilt_deg``; how high the base is above the ground
+    under it does not matter, so a bar the belly clears is no fall."""
     end = cfg.end
     reason = np.full(len(pose), -1)
     width, depth = heightmap.extent
     x, y = pose[:, 0], pose[:, 1]
     outside = ((x < end.edge_margin_m) | (x > width - end.edge_margin_m)
                | (y < end.edge_margin_m) | (y > depth - end.edge_margin_m))
-    clearance = pose[:, 2] - heightmap.height_at(x, y)
     tilt = np.degrees(np.abs(pose[:, 3:5])).max(axis=1)
-    fell = (clearance < end.min_height_m) | (tilt > end.max_tilt_deg)
+    fell = np.asarray(body_contact, bool) | (tilt > end.max_tilt_deg)
     unstable = ~np.isfinite(pose).all(axis=1) | ~np.isfinite(velocity).all(axis=1)
     unstable |= np.linalg.norm(np.nan_to_num(velocity[:, :3], nan=np.inf), axis=1) > \
         end.max_speed_mps
@@ -152,7 +155,7 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
         active = slot_trial >= 0
         state = batch.step(command[:, 0], command[:, 1], active=active)
         pose, velocity = base_pose(state), base_velocity(state)
-        reason = end_reasons(pose, velocity, heightmap, cfg)
+        reason = end_reasons(pose, velocity, state.body_contact, heightmap, cfg)
         reason[(reason < 0) & (slot_tick >= max_ticks)] = TIMEOUT
         for slot in np.flatnonzero(active & (slot_tick % record_every == 0)):
             rows[slot_trial[slot]].append(np.concatenate([
