@@ -108,6 +108,8 @@ stages:
     plots:
       - reports/dataset/examples.png:
           cache: false
+      - reports/dataset/repeatability.png:
+          cache: false
   train:
     foreach: [baseline, improved]
     do:

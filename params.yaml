@@ -134,6 +134,7 @@ dataset:
   label: {window_s: 1.5, threshold_share: 0.5, warmup_s: 1.0}
   patch: {size: 32, side_m: 1.6, ahead_m: 0.3}
   calibration: {robots: 8, duration_s: 10.0}
+  same_patch: {xy_m: 0.1, yaw_deg: 5.0}
   balance: none
   train_sets: [train60, train12]
   seed: 0

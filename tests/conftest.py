@@ -110,6 +110,9 @@ TINY_SETS = {
 def tiny_params(**rollouts) -> str:
     cfg = compose(["terrain=small"])
     cfg.terrain.sets = OmegaConf.create(TINY_SETS)
+    # hard maps only: the MPC trot walks nearly everything of the lower difficulties, and the
+    # training sets' two maps (hills, slopes) must hold both classes
+    cfg.terrain.difficulty = [0.8, 1.0]
     cfg.rollouts.trials_per_map = 3
     cfg.rollouts.max_trials_per_map = 6
     cfg.rollouts.simulated_s_per_map = 9.0

@@ -14,6 +14,13 @@ patch:
 calibration:
   robots: 8
   duration_s: 10.0
+# Repeats of one start (rollouts.repeats) on the same patch: same time of the walk, bases
+# within xy_m, headings within yaw_deg. A patch's label is the majority of the walks on it
+# (p > 0.5; a tie keeps the sample's own outcome), and reports/dataset.json gives the pair
+# disagreement d among them with the accuracy ceiling [1 - d, 1 - d / 2].
+same_patch:
+  xy_m: 0.10
+  yaw_deg: 5.0
 # Class balance: none keeps every labeled sample; undersample (explicit, seeded, never
 # silent) drops samples of the larger class until both are equal, in train_sets only: the
 # sets models train on (models.*.train_set, ablation.cells.*.train_set). The list is kept

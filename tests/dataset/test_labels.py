@@ -30,6 +30,7 @@ def trials(*specs) -> TerrainRollouts:
         trial=np.concatenate(columns["trial"]), t=np.concatenate(columns["t"]),
         pose=np.concatenate(columns["pose"]), velocity=np.zeros((n, 4)),
         command=np.zeros((n, 2)), start=np.zeros((len(specs), 3)),
+        phase=np.zeros(len(specs)), group=np.arange(len(specs)),
         end_reason=np.array(ends), end_time=np.array(end_times))
 
 

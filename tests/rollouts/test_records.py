@@ -12,7 +12,8 @@ def example() -> TerrainRollouts:
     return TerrainRollouts(
         trial=trial, t=np.array([0, 0.05, 0.1, 0, 0.05]), pose=np.arange(30.0).reshape(5, 6),
         velocity=np.ones((5, 4)), command=np.tile([0.45, 0.0], (5, 1)),
-        start=np.zeros((2, 3)), end_reason=np.array([0, 2]), end_time=np.array([0.1, 0.05]),
+        start=np.zeros((2, 3)), phase=np.array([0.0, 0.5]), group=np.array([0, 0]),
+        end_reason=np.array([0, 2]), end_time=np.array([0.1, 0.05]),
         meta={"map": "m", "config_hash": "abc"},
     )
 

@@ -13,6 +13,8 @@ from quadtrav.rollouts.trials import (
     base_velocity,
     end_reasons,
     start_poses,
+    trial_starts,
+    trials_needed,
     walk_terrain,
 )
 
@@ -144,7 +146,6 @@ def test_more_trials_keep_the_earlier_starts():
 
 
 def test_trials_needed_prefix_rule():
-    from quadtrav.rollouts.trials import trials_needed
 
     cfg = RolloutsConfig(trials_per_map=2, simulated_s_per_map=10.0, max_trials_per_map=6)
     assert trials_needed(np.array([4.0, 4.0, 4.0, 4.0]), cfg) == 3   # 12 s >= 10 s
@@ -164,3 +165,26 @@ def test_budget_gives_hard_maps_more_trials_and_is_batch_independent(robot):
     wide = walk_terrain(pit, robot, RolloutsConfig(**{**cfg.__dict__, "batch_size": 7}), 1)
     np.testing.assert_array_equal(wide.pose, hard.pose)
     np.testing.assert_array_equal(wide.end_time, hard.end_time)
+
+
+def test_repeats_walk_one_start_jittered_at_their_own_gait_phase(robot):
+    cfg = short(repeats=3, trials_per_map=6, max_trials_per_map=6)
+    poses, phases, groups = trial_starts(flat(), cfg, map_seed=1, n_trials=6)
+    np.testing.assert_array_equal(groups, [0, 0, 0, 1, 1, 1])
+    seeded = start_poses(flat(), short(trials_per_map=2), map_seed=1)
+    offset = poses - seeded[groups]
+    assert np.abs(offset[:, :2]).max() <= 0.02 + 1e-6
+    assert np.degrees(np.abs(offset[:, 2])).max() <= 2.0 + 1e-4
+    assert np.abs(offset[:, :2]).max() > 0.0  # jittered
+    assert len(set(phases.round(6))) == 6 and (0 <= phases).all() and (phases < 1).all()
+    rollouts = walk_terrain(flat(), robot, cfg, map_seed=1)
+    np.testing.assert_array_equal(rollouts.group, groups)
+    np.testing.assert_allclose(rollouts.phase, phases)
+
+
+def test_trials_come_in_whole_groups_of_repeats():
+    cfg = short(repeats=3, trials_per_map=4, max_trials_per_map=12, simulated_s_per_map=10.0)
+    assert trials_needed(np.full(12, 1.0), cfg) == 12  # 10 trials needed -> 12
+    assert trials_needed(np.full(12, 5.0), cfg) == 6  # the minimum of 4 -> 6
+    odd = short(repeats=3, trials_per_map=4, max_trials_per_map=10, simulated_s_per_map=100.0)
+    assert trials_needed(np.full(10, 1.0), odd) == 9  # never past the maximum

@@ -36,11 +36,23 @@ class CalibrationConfig:
 
 
 @dataclass
+class SamePatch:
+    """When samples of two repeats of one start count as the same patch
+    (:mod:`quadtrav.dataset.repeats`)."""
+
+    xy_m: float = 0.10
+    """Their bases lie within this distance, recorded at the same time of the walk, ..."""
+    yaw_deg: float = 5.0
+    """... and their headings within this angle."""
+
+
+@dataclass
 class DatasetConfig:
     sets: list[str] = field(default_factory=lambda: ["train60", "train12", "val", "test"])
     label: LabelConfig = field(default_factory=LabelConfig)
     patch: PatchConfig = field(default_factory=PatchConfig)
     calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
+    same_patch: SamePatch = field(default_factory=SamePatch)
     balance: str = "none"
     """'none' keeps every labeled sample; 'undersample' drops samples of the larger class at
     random (seeded) until the classes are equal, in each of ``train_sets``. Never applied

@@ -36,3 +36,33 @@ def examples_figure(patch_set: PatchSet, cfg: PatchConfig, per_class: int = 8,
                  f" relative to the robot; red: robot, facing +x)", fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def repeatability_figure(report: dict) -> Figure:
+    """Pair disagreement d per family and set, with the accuracy ceiling it implies."""
+    sets = [name for name, stats in report["sets"].items() if stats["repeatability"]["single"]
+            ["pairs"]]
+    families = sorted({f for name in sets for f in report["sets"][name]["repeatability"]
+                       ["families"]})
+    fig, ax = plt.subplots(figsize=(1.1 * len(families) * max(len(sets), 1) / 2 + 4, 4.2),
+                           constrained_layout=True)
+    width = 0.8 / max(len(sets), 1)
+    for k, name in enumerate(sets):
+        per_family = report["sets"][name]["repeatability"]["families"]
+        values = [per_family.get(f, {}).get("single", {}).get("d", np.nan) for f in families]
+        overall = report["sets"][name]["repeatability"]["single"]
+        ax.bar(np.arange(len(families)) + (k - (len(sets) - 1) / 2) * width,
+               100 * np.nan_to_num(np.array(values, float)), width,
+               label=f"{name}: d = {100 * overall['d']:.1f}% "
+                     f"(ceiling {100 * overall['ceiling'][0]:.0f}-"
+                     f"{100 * overall['ceiling'][1]:.0f}%)")
+    ax.set_xticks(np.arange(len(families)))
+    ax.set_xticklabels(families)
+    ax.set_ylabel("pair disagreement d (%)")
+    ax.axhline(3.0, color="0.4", ls=":", lw=1)
+    ax.set_title("Label repeatability: of pairs of walks over the same patch, the share with "
+                 "different labels\n(a classifier's accuracy on such labels is at most "
+                 "1 - d/2, at least 1 - d for the best one)", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    return fig

@@ -5,7 +5,11 @@ Readable with ``numpy.load``:
 - ``patches``: float16 (N, P, P), heights in metres relative to the ground under the robot,
   rotated so the robot's heading runs along +x (columns, increasing index = ahead) and
   +y to its left (rows);
-- ``label``: int8 (N,), 1 = traversable, 0 = not;
+- ``label``: int8 (N,), 1 = traversable, 0 = not: the majority of the walks on the patch
+  (``p > 0.5``; a tie keeps ``own``), see :mod:`quadtrav.dataset.repeats`;
+- ``own``: int8 (N,), the outcome of the sample's own walk;
+- ``p``: float32 (N,), the success fraction over the walks on the patch (its own included);
+- ``walks``: int16 (N,), how many walks that is (1 without repeats);
 - ``advancement``: float32 (N,), metres advanced along the heading over the label window;
 - ``terrain``: int16 (N,), index into ``meta["terrains"]``;
 - ``family``: int16 (N,), index into ``meta["families"]``;
@@ -27,7 +31,7 @@ from quadtrav.atomic import write_bytes
 from quadtrav.errors import QuadtravError
 from quadtrav.npz import load_npz, npz_bytes
 
-_ARRAYS = ("patches", "label", "advancement", "terrain", "family", "pose")
+_ARRAYS = ("patches", "label", "own", "p", "walks", "advancement", "terrain", "family", "pose")
 
 
 @dataclass
@@ -41,6 +45,18 @@ class PatchSet:
     family: np.ndarray
     pose: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
+    own: np.ndarray | None = None
+    """Default: ``label`` (one walk per patch), as are ``p`` and ``walks = 1``."""
+    p: np.ndarray | None = None
+    walks: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.own is None:
+            self.own = np.asarray(self.label).copy()
+        if self.p is None:
+            self.p = np.asarray(self.label, np.float32).copy()
+        if self.walks is None:
+            self.walks = np.ones(len(self.label), np.int16)
 
     def __len__(self) -> int:
         return len(self.label)
@@ -52,6 +68,8 @@ class PatchSet:
     def arrays(self) -> dict[str, np.ndarray]:
         return {
             "patches": self.patches.astype(np.float16), "label": self.label.astype(np.int8),
+            "own": self.own.astype(np.int8), "p": self.p.astype(np.float32),
+            "walks": self.walks.astype(np.int16),
             "advancement": self.advancement.astype(np.float32),
             "terrain": self.terrain.astype(np.int16), "family": self.family.astype(np.int16),
             "pose": self.pose.astype(np.float32),
@@ -72,6 +90,9 @@ class PatchSet:
             raise QuadtravError(path, "arrays differ in length")
         if arrays["patches"].ndim != 3 or arrays["patches"].shape[1] != arrays["patches"].shape[2]:
             raise QuadtravError(path, f"patches must be (N, P, P), got {arrays['patches'].shape}")
-        if not np.isin(arrays["label"], (0, 1)).all():
-            raise QuadtravError(path, "labels must be 0 or 1")
+        for key in ("label", "own"):
+            if not np.isin(arrays[key], (0, 1)).all():
+                raise QuadtravError(path, f"'{key}' must be 0 or 1")
+        if not ((arrays["p"] >= 0) & (arrays["p"] <= 1)).all():
+            raise QuadtravError(path, "'p' must lie in [0, 1]")
         return cls(**arrays, meta=meta)

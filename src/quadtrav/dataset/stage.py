@@ -30,10 +30,11 @@ from quadtrav.atomic import write_json
 from quadtrav.config import flatten, load_params, run_stage, section
 from quadtrav.dataset.calibrate import flat_advancement
 from quadtrav.dataset.config import DatasetConfig
-from quadtrav.dataset.figure import examples_figure
+from quadtrav.dataset.figure import examples_figure, repeatability_figure
 from quadtrav.dataset.labels import label_samples
 from quadtrav.dataset.patches import extract
 from quadtrav.dataset.records import PatchSet
+from quadtrav.dataset.repeats import Disagreement, disagreement, hard_label, success_fraction
 from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
 from quadtrav.heightmap import SUFFIX, Heightmap
@@ -57,10 +58,18 @@ def terrain_patches(name: str, heightmap_file: Path, rollout_dir: Path, cfg: Dat
         raise QuadtravError(rollout_dir / f"{name}{SUFFIX}",
                             f"holds rollouts of '{rollouts.meta.get('map')}', not '{name}'")
     labels = label_samples(rollouts, cfg.label, flat, record_hz)
+    outcome = np.full(rollouts.n_samples, -1, np.int8)
+    outcome[labels.rows] = labels.label
+    p, walks = success_fraction(rollouts, outcome, cfg.same_patch)
+    single, halves = disagreement(rollouts, outcome, cfg.same_patch)
     pose = rollouts.pose[labels.rows].astype(np.float64)
     patches = extract(heightmap, pose[:, 0], pose[:, 1], pose[:, 5], cfg.patch)
+    own = labels.label.astype(np.int8)
     return {
-        "patches": patches.astype(np.float16), "label": labels.label.astype(np.int8),
+        "patches": patches.astype(np.float16),
+        "label": hard_label(p[labels.rows], own).astype(np.int8), "own": own,
+        "p": p[labels.rows].astype(np.float32), "walks": walks[labels.rows].astype(np.int16),
+        "single": single, "halves": halves,
         "advancement": labels.advancement.astype(np.float32),
         "pose": pose[:, [0, 1, 5]].astype(np.float32),
         "family": str(heightmap.meta.get("family", "unknown")),
@@ -86,7 +95,7 @@ def assemble(set_name: str, names: list[str], per_terrain: dict[str, dict],
     family = np.concatenate([np.full(len(p["label"]), families.index(p["family"]))
                              for p in parts])
     arrays = {key: np.concatenate([p[key] for p in parts])
-              for key in ("patches", "label", "advancement", "pose")}
+              for key in ("patches", "label", "own", "p", "walks", "advancement", "pose")}
     return PatchSet(**arrays, terrain=terrain, family=family,
                     meta={**meta, "set": set_name, "terrains": names, "families": families,
                           "balance": "none"})
@@ -96,7 +105,8 @@ def undersampled(patch_set: PatchSet, seed: int) -> PatchSet:
     """The set with its larger class undersampled (:func:`balanced`) to its smaller's size."""
     keep = balanced(np.arange(len(patch_set)), patch_set.label, seed)
     rows = {key: getattr(patch_set, key)[keep]
-            for key in ("patches", "label", "advancement", "terrain", "family", "pose")}
+            for key in ("patches", "label", "own", "p", "walks", "advancement", "terrain",
+                        "family", "pose")}
     return PatchSet(**rows, meta={**patch_set.meta, "balance": "undersample"})
 
 
@@ -113,6 +123,24 @@ def balance_report(patch_set: PatchSet, natural: PatchSet) -> dict:
     return {**class_balance(patch_set.label), "families": per_family,
             "undersampled": patch_set.meta["balance"] == "undersample",
             "natural": class_balance(natural.label)}
+
+
+def repeatability_report(names: list[str], per_terrain: dict[str, dict]) -> dict:
+    """Pair disagreement over some terrains: overall and per family, of single walks and
+    (where there are four or more repeats) of half-group majorities; and the mean number
+    of walks behind a patch's label."""
+    def summed(parts: list[dict], key: str) -> dict | None:
+        found = [p[key] for p in parts if p[key] is not None]
+        return sum(found, Disagreement()).report() if found else None
+
+    parts = [per_terrain[n] for n in names]
+    families = sorted({p["family"] for p in parts})
+    walks = np.concatenate([p["walks"] for p in parts])
+    return {"single": summed(parts, "single"), "halves": summed(parts, "halves"),
+            "mean_walks": round(float(walks.mean()), 3) if len(walks) else None,
+            "families": {f: {"single": summed([p for p in parts if p["family"] == f], "single"),
+                             "halves": summed([p for p in parts if p["family"] == f], "halves")}
+                         for f in families}}
 
 
 def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
@@ -161,13 +189,17 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
                                 "one class only: undersampling would leave none")
         patch_set.save(out_dir / f"{set_name}{SUFFIX}")
         sets[set_name] = patch_set
-        report["sets"][set_name] = balance_report(patch_set, natural)
+        report["sets"][set_name] = {**balance_report(patch_set, natural),
+                                    "repeatability": repeatability_report(names, per_terrain)}
         if set_name != "train12":
             total, positives = total + len(natural), positives + int(natural.label.sum())
     report["traversable_share"] = round(positives / max(total, 1), 4)
+    held = [n for set_name, names in members.items() if set_name != "train12" for n in names]
+    report["repeatability"] = repeatability_report(sorted(set(held)), per_terrain)
     write_json(metrics_file, report)
     first = next(iter(sets.values()))
     save_png(examples_figure(first, cfg.patch), figure_file)
+    save_png(repeatability_figure(report), figure_file.parent / "repeatability.png")
     seconds = time.perf_counter() - started
 
     with tracking.start_run("dataset", params=flatten({"dataset": asdict(cfg)})):

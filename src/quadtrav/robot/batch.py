@@ -51,12 +51,14 @@ class RobotBatch:
                              f"got {active.dtype} array of shape {active.shape}")
         return active
 
-    def place(self, poses: np.ndarray, mask: np.ndarray | None = None) -> None:
-        """Put robots at rest at ``poses[i] = (x, y, yaw)`` and reset their controller state."""
+    def place(self, poses: np.ndarray, mask: np.ndarray | None = None,
+              phase: np.ndarray | None = None) -> None:
+        """Put robots at rest at ``poses[i] = (x, y, yaw)`` and reset their controller state,
+        gait clocks at ``phase[i]`` (a fraction of the cycle; default 0)."""
         sel = np.ones(self.size, bool) if mask is None else np.asarray(mask, bool)
         for i in np.flatnonzero(sel):
             place_robot(self.models[i], self.datas[i], self.cfg, *poses[i])
-        self.controller.reset(self.state(), sel)
+        self.controller.reset(self.state(), sel, phase)
 
     def state(self) -> RobotState:
         """Current proprioceptive state of all robots (views of internal buffers)."""

@@ -172,13 +172,15 @@ class TrotController:
         self.mpc_countdown = np.zeros(n, np.int64)  # ticks until a robot's next QP
         self.mpc_failures = 0  # QPs that found no solution (the robot then keeps its forces)
 
-    def reset(self, state: RobotState, mask: np.ndarray | None = None) -> None:
-        """(Re)initialise the robots selected by ``mask`` (all by default) from ``state``."""
+    def reset(self, state: RobotState, mask: np.ndarray | None = None,
+              phase: np.ndarray | None = None) -> None:
+        """(Re)initialise the robots selected by ``mask`` (all by default) from ``state``,
+        with their gait clocks at ``phase`` (K,) in [0, 1) (default 0)."""
         m = np.ones(self.n, bool) if mask is None else np.asarray(mask, bool)
         feet_h, _, _, _, rz_t = self._feet_h(state)
         feet_w = state.base_pos[:, None, :] + np.einsum("kji,klj->kli", rz_t, feet_h)
         foot_z = feet_w[..., 2]
-        self.phase[m] = 0.0
+        self.phase[m] = 0.0 if phase is None else np.asarray(phase, float)[m] % 1.0
         self.swinging[m] = False
         self.stumbled[m] = False
         self.prev_sched_swing[m] = False

@@ -30,6 +30,15 @@ class RolloutsConfig:
     where the robot falls within seconds yields about as much data as an easy one."""
     max_trials_per_map: int = 400
     """But never more trials than this on one map."""
+    repeats: int = 1
+    """Each start is walked this many times in a row (trials ``R s .. R s + R - 1`` share
+    start ``s``), every time from the start jittered within ``jitter_m`` / ``jitter_deg``
+    and at a random initial gait phase, so a patch's label can be the outcome of several
+    walks over it (the dataset's success fraction ``p``)."""
+    jitter_m: float = 0.02
+    """Largest offset in x and in y of a trial's start from its seeded start."""
+    jitter_deg: float = 2.0
+    """Largest offset of a trial's start heading from its seeded start."""
     duration_s: float = 20.0
     """Time the robot is commanded for, unless the trial ends earlier."""
     speed_mps: float = 0.45

@@ -7,7 +7,10 @@ per sample (M rows, all trials one after another):
     yaw; m and rad, world frame), ``velocity`` (vx, vy, vz world frame m/s, and yaw rate
     rad/s), ``command`` (v m/s, w rad/s);
 per trial (N rows):
-    ``start`` (x, y, yaw), ``end_reason`` (index into ``END_REASONS``), ``end_time`` (s);
+    ``start`` (x, y, yaw, the jittered start actually walked), ``phase`` (initial gait
+    phase), ``group`` (index of the seeded start: the trials of one group are repeats of
+    one start, see ``rollouts.repeats``), ``end_reason`` (index into ``END_REASONS``),
+    ``end_time`` (s);
 and ``meta``: map name, the hash of everything the trajectories depend on, and counts.
 """
 
@@ -27,7 +30,7 @@ END_REASONS = ("timeout", "left_map", "fell", "unstable")
 """Why a trial ended: its time was up, it left the map, it fell, the simulation blew up."""
 
 _PER_SAMPLE = {"trial": 1, "t": 1, "pose": 6, "velocity": 4, "command": 2}
-_PER_TRIAL = {"start": 3, "end_reason": 1, "end_time": 1}
+_PER_TRIAL = {"start": 3, "phase": 1, "group": 1, "end_reason": 1, "end_time": 1}
 
 
 @dataclass
@@ -40,6 +43,8 @@ class TerrainRollouts:
     velocity: np.ndarray
     command: np.ndarray
     start: np.ndarray
+    phase: np.ndarray
+    group: np.ndarray
     end_reason: np.ndarray
     end_time: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
@@ -66,6 +71,7 @@ class TerrainRollouts:
             "trial": self.trial.astype(np.int32), "t": self.t.astype(np.float32),
             "pose": self.pose.astype(np.float32), "velocity": self.velocity.astype(np.float32),
             "command": self.command.astype(np.float32), "start": self.start.astype(np.float32),
+            "phase": self.phase.astype(np.float32), "group": self.group.astype(np.int32),
             "end_reason": self.end_reason.astype(np.int8),
             "end_time": self.end_time.astype(np.float32),
         }

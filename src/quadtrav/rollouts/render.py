@@ -96,7 +96,8 @@ def render_trial(rollout_file: Path, heightmap_file: Path, trial: int, out: Path
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)
     batch = RobotBatch(robot, [model])
-    batch.place(rollouts.start[trial : trial + 1].astype(np.float64))
+    batch.place(rollouts.start[trial : trial + 1].astype(np.float64),
+                phase=rollouts.phase[trial : trial + 1].astype(np.float64))
 
     rows = rollouts.samples_of(trial)
     recorded = rollouts.pose[rows]

@@ -37,6 +37,28 @@ def start_poses(heightmap: Heightmap, cfg: RolloutsConfig, map_seed: int) -> np.
     return low + unit * (high - low)
 
 
+def trial_starts(heightmap: Heightmap, cfg: RolloutsConfig, map_seed: int,
+                 n_trials: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where and how each of the first ``n_trials`` trials starts: (n, 3) poses (x, y, yaw),
+    (n,) initial gait phases and (n,) start indices.
+
+    Trial i walks start ``i // repeats`` of :func:`start_poses`, offset by a seeded jitter
+    of at most ``jitter_m`` in x and y and ``jitter_deg`` in heading, from a seeded gait
+    phase; each depends only on the seeds and i."""
+    groups = np.arange(n_trials) // cfg.repeats
+    n_starts = int(groups[-1]) + 1 if n_trials else 0
+    starts = start_poses(heightmap, replace(cfg, trials_per_map=n_starts), map_seed)
+    jitter = np.array([cfg.jitter_m, cfg.jitter_m, np.radians(cfg.jitter_deg)])
+    poses, phases = np.empty((n_trials, 3)), np.empty(n_trials)
+    for i in range(n_trials):
+        unit = np.random.default_rng([cfg.seed, map_seed, 1, i]).uniform(size=4)
+        poses[i] = starts[groups[i]] + (2.0 * unit[:3] - 1.0) * jitter
+        phases[i] = unit[3]
+    poses[:, 2] = (poses[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
+    # at the precision they are stored in, so a trial re-simulated from its file retraces it
+    return poses.astype(np.float32).astype(float), phases.astype(np.float32).astype(float), groups
+
+
 def base_pose(state: RobotState) -> np.ndarray:
     """(K, 6): x, y, z, roll, pitch, yaw (ZYX Euler angles of the base)."""
     w, x, y, z = np.moveaxis(state.base_quat, -1, 0)
@@ -84,7 +106,10 @@ def trials_needed(durations: np.ndarray, cfg: RolloutsConfig) -> int:
     A pure function of the trials' own durations, so it does not depend on the batch."""
     reached = np.flatnonzero(np.cumsum(durations) >= cfg.simulated_s_per_map)
     needed = int(reached[0]) + 1 if len(reached) else len(durations)
-    return min(max(needed, cfg.trials_per_map), cfg.max_trials_per_map)
+    needed = min(max(needed, cfg.trials_per_map), cfg.max_trials_per_map)
+    # whole groups of repeats only: rounded up, unless that passes the maximum
+    whole = -(-needed // cfg.repeats) * cfg.repeats
+    return whole if whole <= cfg.max_trials_per_map else needed // cfg.repeats * cfg.repeats
 
 
 def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
@@ -103,7 +128,10 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
         raise ValueError(f"record rate {cfg.record_hz} Hz is not a divisor of the control rate "
                          f"{1 / dt:g} Hz")
     max_ticks = int(round(cfg.duration_s / dt))
-    starts = start_poses(heightmap, replace(cfg, trials_per_map=cfg.max_trials_per_map), map_seed)
+    if cfg.repeats < 1 or cfg.max_trials_per_map < cfg.repeats:
+        raise ValueError(f"rollouts.repeats must be between 1 and max_trials_per_map "
+                         f"({cfg.max_trials_per_map}), got {cfg.repeats}")
+    starts, phases, groups = trial_starts(heightmap, cfg, map_seed, cfg.max_trials_per_map)
     k = min(cfg.batch_size, cfg.max_trials_per_map)
     model = build_model(robot, heightmap.heights, heightmap.resolution)
     batch = RobotBatch(robot, [model] * k)
@@ -130,7 +158,7 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
 
     def fill(slots: np.ndarray) -> None:
         mask = np.zeros(k, bool)
-        poses = np.zeros((k, 3))
+        poses, phase = np.zeros((k, 3)), np.zeros(k)
         for slot in slots:
             slot_trial[slot] = -1
             if wanted():
@@ -139,10 +167,10 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
                 end_reason.append(-1)
                 end_time.append(-1.0)
                 slot_trial[slot], slot_tick[slot] = trial, 0
-                poses[slot] = starts[trial]
+                poses[slot], phase[slot] = starts[trial], phases[trial]
                 mask[slot] = True
         if mask.any():
-            batch.place(poses, mask)
+            batch.place(poses, mask, phase)
 
     fill(np.arange(k))
     while True:
@@ -180,6 +208,7 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
     return TerrainRollouts(
         trial=np.repeat(np.arange(n_trials), counts), t=table[:, 0], pose=table[:, 1:7],
         velocity=table[:, 7:11], command=table[:, 11:13], start=starts[:n_trials],
+        phase=phases[:n_trials], group=groups[:n_trials],
         end_reason=np.array(end_reason[:n_trials]), end_time=durations,
         meta={"map": heightmap.name, "trials": n_trials, "samples": int(sum(counts)),
               "simulated_s": round(float(durations.sum()), 3)},

@@ -1,0 +1,127 @@
+"""Repeated walks of one start: a patch's success fraction, and how repeatable labels are.
+
+The rollouts stage can walk every seeded start ``rollouts.repeats`` times (a *group* of
+trials, each from the start jittered by a few centimetres and degrees, at its own gait
+phase). Two samples of two trials of one group are *on the same patch* when they were
+recorded at the same time since the start and their base poses lie within ``xy_m`` and
+``yaw_deg`` of each other (the patch is cut around the pose, so the inputs are nearly the
+same). For every labeled sample this module gives
+
+- ``p``: the success fraction over the walks on its patch, its own included, and
+  ``walks``: how many walks that is (1 where every repeat went elsewhere or ended);
+- the hard label: ``p > 0.5``; a tie (``p == 0.5``, an even number of walks split evenly)
+  takes the sample's own outcome;
+
+and for a set of labeled samples the **pair disagreement** d: of all pairs of samples on the
+same patch, from two different walks, the share whose labels differ. If a patch's label is
+a coin with bias p(patch), two draws disagree with probability 2p(1-p), and the best any
+classifier can reach on such labels lies between ``1 - d`` and ``1 - d / 2``.
+
+d is measured on the labels of single walks (``single``: each repeat's own outcome), and,
+where a group has four or more repeats, on majorities: the group's first ``R // 2`` repeats
+and its next ``R // 2`` each give a hard label from their own walks only, and pairs compare
+one half's label with the other's (``halves``), which is what d is for labels that are
+majorities of ``R // 2`` walks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadtrav.dataset.config import SamePatch
+from quadtrav.rollouts.records import TerrainRollouts
+
+
+@dataclass
+class Disagreement:
+    """Pairs of samples on the same patch and how many of them got different labels."""
+
+    pairs: int = 0
+    disagree: int = 0
+
+    def __add__(self, other: Disagreement) -> Disagreement:
+        return Disagreement(self.pairs + other.pairs, self.disagree + other.disagree)
+
+    @property
+    def d(self) -> float:
+        return self.disagree / self.pairs if self.pairs else float("nan")
+
+    def report(self) -> dict:
+        """d, its pairs, and the accuracy ceiling it implies, [1 - d, 1 - d / 2]."""
+        d = self.d
+        return {"d": round(d, 4), "pairs": self.pairs,
+                "ceiling": [round(1.0 - d, 4), round(1.0 - d / 2.0, 4)] if self.pairs else None}
+
+
+def groups_of(rollouts: TerrainRollouts) -> Iterator[np.ndarray]:
+    """The trial indices of each group (repeats of one start), in walking order."""
+    for group in np.unique(rollouts.group):
+        yield np.flatnonzero(rollouts.group == group)
+
+
+def same_patch_rows(rollouts: TerrainRollouts, outcome: np.ndarray, a: int, b: int,
+                    tol: SamePatch) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of trial ``a`` and of trial ``b`` that are labeled (``outcome >= 0``, per sample)
+    and on the same patch, sample by sample at the same time of the walk."""
+    sa, sb = rollouts.samples_of(a), rollouts.samples_of(b)
+    m = min(sa.stop - sa.start, sb.stop - sb.start)
+    ia, ib = np.arange(sa.start, sa.start + m), np.arange(sb.start, sb.start + m)
+    pa, pb = rollouts.pose[ia].astype(np.float64), rollouts.pose[ib].astype(np.float64)
+    near = np.hypot(*(pa[:, :2] - pb[:, :2]).T) <= tol.xy_m
+    turn = np.abs((pa[:, 5] - pb[:, 5] + np.pi) % (2.0 * np.pi) - np.pi)
+    keep = near & (turn <= np.radians(tol.yaw_deg)) & (outcome[ia] >= 0) & (outcome[ib] >= 0)
+    return ia[keep], ib[keep]
+
+
+def success_fraction(rollouts: TerrainRollouts, outcome: np.ndarray, tol: SamePatch,
+                     members: list[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample: the success fraction ``p`` over the walks on its patch and their number.
+
+    ``outcome`` is per sample: 1 traversable, 0 not, -1 not labeled (p is NaN there).
+    ``members`` are the sets of trials whose walks are pooled (default: each group)."""
+    successes = np.where(outcome >= 0, outcome, 0).astype(np.float64)
+    walks = (outcome >= 0).astype(np.int64)
+    for trials in members if members is not None else groups_of(rollouts):
+        for a in trials:
+            for b in trials:
+                if a != b:
+                    ia, ib = same_patch_rows(rollouts, outcome, a, b, tol)
+                    successes[ia] += outcome[ib]
+                    walks[ia] += 1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = np.where(walks > 0, successes / np.maximum(walks, 1), np.nan)
+    return p, walks
+
+
+def hard_label(p: np.ndarray, own: np.ndarray) -> np.ndarray:
+    """``p > 0.5``; where ``p == 0.5`` exactly (a tie), the sample's own outcome."""
+    return np.where(p == 0.5, own == 1, p > 0.5)
+
+
+def disagreement(rollouts: TerrainRollouts, outcome: np.ndarray, tol: SamePatch,
+                 trials: np.ndarray | None = None) -> tuple[Disagreement, Disagreement | None]:
+    """Pair disagreement of single walks, and of half-group majorities (None where no group
+    has four repeats), over the groups (restricted to the terrain's ``trials`` if given)."""
+    single, halves, any_halves = Disagreement(), Disagreement(), False
+    for group in groups_of(rollouts):
+        if trials is not None:
+            group = group[np.isin(group, trials)]
+        for i, a in enumerate(group):
+            for b in group[i + 1:]:
+                ia, ib = same_patch_rows(rollouts, outcome, a, b, tol)
+                single += Disagreement(len(ia), int((outcome[ia] != outcome[ib]).sum()))
+        half = len(group) // 2
+        if half < 2:
+            continue
+        any_halves = True
+        first, second = group[:half], group[half: 2 * half]
+        p, _ = success_fraction(rollouts, outcome, tol, members=[first, second])
+        majority = np.where(outcome >= 0, hard_label(p, outcome), False)
+        for a in first:
+            for b in second:
+                ia, ib = same_patch_rows(rollouts, outcome, a, b, tol)
+                halves += Disagreement(len(ia), int((majority[ia] != majority[ib]).sum()))
+    return single, (halves if any_halves else None)

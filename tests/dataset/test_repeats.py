@@ -1,0 +1,91 @@
+"""Repeats of one start: success fraction, hard label and pair disagreement, by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadtrav.dataset.config import SamePatch
+from quadtrav.dataset.repeats import disagreement, hard_label, success_fraction
+from quadtrav.rollouts.records import TerrainRollouts
+
+SAMPLES = 10  # per trial, at the same times
+
+
+def walks(offsets, groups) -> TerrainRollouts:
+    """Trials walking along +x from (1 + dx, 1 + dy), one sample per 0.05 m."""
+    n = len(offsets)
+    pose = np.zeros((n * SAMPLES, 6))
+    for i, (dx, dy) in enumerate(offsets):
+        rows = slice(i * SAMPLES, (i + 1) * SAMPLES)
+        pose[rows, 0] = 1.0 + dx + 0.05 * np.arange(SAMPLES)
+        pose[rows, 1] = 1.0 + dy
+    return TerrainRollouts(
+        trial=np.repeat(np.arange(n), SAMPLES), t=np.tile(0.05 * np.arange(SAMPLES), n),
+        pose=pose, velocity=np.zeros((n * SAMPLES, 4)), command=np.zeros((n * SAMPLES, 2)),
+        start=np.zeros((n, 3)), phase=np.zeros(n), group=np.asarray(groups),
+        end_reason=np.zeros(n, int), end_time=np.full(n, 0.5))
+
+
+def outcomes(*per_trial) -> np.ndarray:
+    return np.concatenate([np.full(SAMPLES, o, np.int8) for o in per_trial])
+
+
+TOL = SamePatch()
+
+
+def test_identical_repeats_agree_everywhere():
+    rollouts = walks([(0, 0)] * 3, [0, 0, 0])
+    single, halves = disagreement(rollouts, outcomes(1, 1, 1), TOL)
+    assert (single.pairs, single.disagree) == (3 * SAMPLES, 0)
+    assert single.d == 0.0 and single.report()["ceiling"] == [1.0, 1.0]
+    assert halves is None  # three repeats: no two halves of two
+
+
+def test_p_and_the_hard_label_of_a_patch_walked_three_times():
+    rollouts = walks([(0, 0), (0.02, 0), (0, -0.03)], [0, 0, 0])
+    own = outcomes(1, 1, 0)
+    p, n = success_fraction(rollouts, own, TOL)
+    np.testing.assert_allclose(p, 2 / 3)
+    np.testing.assert_array_equal(n, 3)
+    np.testing.assert_array_equal(hard_label(p, own), True)  # the third walk is outvoted
+    single, _ = disagreement(rollouts, own, TOL)
+    assert single.d == pytest.approx(2 / 3)  # pairs (1, 3) and (2, 3) of three disagree
+
+
+def test_a_tie_keeps_the_samples_own_outcome():
+    rollouts = walks([(0, 0), (0, 0)], [0, 0])
+    own = outcomes(1, 0)
+    p, _ = success_fraction(rollouts, own, TOL)
+    np.testing.assert_allclose(p, 0.5)
+    np.testing.assert_array_equal(hard_label(p, own), own == 1)
+
+
+def test_only_pairs_on_the_same_patch_count():
+    """A repeat 0.5 m aside walks other patches; another start's trial is not a repeat; an
+    unlabeled sample (-1) pairs with nothing."""
+    rollouts = walks([(0, 0), (0, 0.5), (0, 0), (0, 0)], [0, 0, 0, 1])
+    own = outcomes(1, 0, 1, 0)
+    own[2 * SAMPLES] = -1
+    single, _ = disagreement(rollouts, own, TOL)
+    assert (single.pairs, single.disagree) == (SAMPLES - 1, 0)
+    p, n = success_fraction(rollouts, own, TOL)
+    np.testing.assert_array_equal(n[SAMPLES: 2 * SAMPLES], 1)  # the one aside: alone
+    assert np.isnan(p[2 * SAMPLES])
+
+
+def test_heading_beyond_the_tolerance_is_another_patch():
+    rollouts = walks([(0, 0), (0, 0)], [0, 0])
+    rollouts.pose[SAMPLES:, 5] = np.radians(6.0)
+    single, _ = disagreement(rollouts, outcomes(1, 0), TOL)
+    assert single.pairs == 0 and single.report()["ceiling"] is None
+
+
+def test_halves_compare_majorities_of_independent_repeats():
+    """Four repeats: halves (1, 2) and (3, 4). Outcomes 1, 1 | 1, 0: the second half ties
+    and each sample keeps its own; cross pairs (1,3) (1,4) (2,3) (2,4) disagree 2 of 4."""
+    rollouts = walks([(0, 0)] * 4, [0] * 4)
+    single, halves = disagreement(rollouts, outcomes(1, 1, 1, 0), TOL)
+    assert halves.pairs == 4 * SAMPLES
+    assert halves.d == pytest.approx(0.5)
+    assert single.d == pytest.approx(3 / 6)
