@@ -44,6 +44,7 @@ stages:
       - src/quadtrav/fingerprint.py
       - src/quadtrav/heightmap.py
       - src/quadtrav/npz.py
+      - src/quadtrav/parallel.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
       - src/quadtrav/robot
@@ -81,6 +82,7 @@ stages:
       - src/quadtrav/fingerprint.py
       - src/quadtrav/heightmap.py
       - src/quadtrav/npz.py
+      - src/quadtrav/parallel.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
       - src/quadtrav/dataset
@@ -411,6 +413,7 @@ stages:
       - src/quadtrav/fingerprint.py
       - src/quadtrav/heightmap.py
       - src/quadtrav/npz.py
+      - src/quadtrav/parallel.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
       - src/quadtrav/dataset/__init__.py

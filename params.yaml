@@ -121,6 +121,9 @@ rollouts:
   trials_per_map: 24
   simulated_s_per_map: 320.0
   max_trials_per_map: 400
+  repeats: 1
+  jitter_m: 0.02
+  jitter_deg: 2.0
   duration_s: 20.0
   speed_mps: 0.45
   yaw_rate: 0.0

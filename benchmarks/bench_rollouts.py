@@ -16,7 +16,6 @@
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import os
 import time
 
@@ -25,6 +24,7 @@ import numpy as np
 
 from quadtrav.config import compose, section
 from quadtrav.heightmap import Heightmap
+from quadtrav.parallel import worker_pool
 from quadtrav.robot import RobotBatch, RobotConfig, build_model
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.trials import start_poses, walk_terrain
@@ -94,9 +94,8 @@ def _walk(args: tuple[str, int, float]) -> tuple[float, float]:
 
 def stage_throughput(names: list[str], trials: int, seconds: float) -> float:
     """Simulated seconds per wall second, one terrain per process, all at once."""
-    context = multiprocessing.get_context("spawn")
     started = time.perf_counter()
-    with context.Pool(len(names)) as pool:
+    with worker_pool(len(names)) as pool:
         results = pool.map(_walk, [(name, trials, seconds) for name in names])
     return sum(sim for sim, _ in results) / (time.perf_counter() - started)
 

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from quadtrav.heightmap import Heightmap
@@ -133,8 +134,11 @@ def test_unknown_set_is_named(tiny_project: Path):
 
 def test_render_trial(tiny_project: Path):
     assert stage(tiny_project).returncode == 0
-    rollout = next((tiny_project / "data/rollouts").glob("*.npz"))
-    result = run_module("quadtrav.cli", "render-trial", str(rollout), "--trial", "0",
+    # the longest trial of the project (on these hard maps many end within a second)
+    files = sorted((tiny_project / "data/rollouts").glob("*.npz"))
+    rollout, trial = max(((f, int(np.argmax(TerrainRollouts.load(f).end_time))) for f in files),
+                         key=lambda ft: TerrainRollouts.load(ft[0]).end_time[ft[1]])
+    result = run_module("quadtrav.cli", "render-trial", str(rollout), "--trial", str(trial),
                         "--out", "trial.gif", "--width", "160", "--height", "120",
                         "--every", "10", cwd=tiny_project)
     if "no offscreen renderer" in result.stderr:

@@ -20,9 +20,7 @@ straight line).
 
 from __future__ import annotations
 
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -40,6 +38,7 @@ from quadtrav.navigate.closed_loop import OUTCOMES, Limits, navigate_terrain
 from quadtrav.navigate.config import NONE, NavigateConfig, navigate_config
 from quadtrav.navigate.dwa_config import DWAConfig, dwa_config
 from quadtrav.navigate.episodes import sample_episodes
+from quadtrav.parallel import worker_pool
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
 
@@ -227,8 +226,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                 results.append(_terrain(job))
                 bar.update()
         else:
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            with worker_pool(workers) as pool:
                 for result in pool.map(_terrain, jobs):
                     results.append(result)
                     bar.update()

@@ -101,7 +101,7 @@ class RobotBatch:
         run = self._active(active)
         idle = ~run
         saved = self.controller.snapshot(idle) if idle.any() else None
-        ctrl = self.controller.act(st, v_cmd, w_cmd)
+        ctrl = self.controller.act(st, v_cmd, w_cmd, active=run)
         if saved is not None:
             self.controller.restore(idle, saved)
         for i in np.flatnonzero(run):

@@ -216,9 +216,12 @@ class TrotController:
         p_h = np.einsum("kij,klj->kli", r_rp, p_b)
         return p_h, p_b, jac, r_rp, rz_t
 
-    def act(self, state: RobotState, v_cmd, w_cmd) -> np.ndarray:
+    def act(self, state: RobotState, v_cmd, w_cmd,
+            active: np.ndarray | None = None) -> np.ndarray:
         """Joint position commands (K, 12) for forward speed ``v_cmd`` (m/s) and yaw rate
-        ``w_cmd`` (rad/s)."""
+        ``w_cmd`` (rad/s). Only the ``active`` robots (a (K,) mask, default all) get stance
+        forces planned (the costly part); the caller discards the others' commands and
+        memory (see :meth:`RobotBatch.step`)."""
         g, dt, n = self.cfg.gait, self.dt, self.n
         v_cmd = np.broadcast_to(np.asarray(v_cmd, float), (n,))
         w_cmd = np.broadcast_to(np.asarray(w_cmd, float), (n,))
@@ -295,7 +298,7 @@ class TrotController:
             f_h = self._distribute(wrench, p_h, loaded, g.friction_coef)
         else:
             f_h = self._mpc_forces(p_h, loaded, roll, pitch, roll_des, pitch_des, heading_err,
-                                   omega, vel, zb, v_cmd, w_cmd)
+                                   omega, vel, zb, v_cmd, w_cmd, active)
         f_b = np.einsum("kji,klj->kli", r_rp, f_h)
         tau = -np.einsum("klji,klj->kli", jac, f_b)
 
@@ -322,11 +325,13 @@ class TrotController:
         return (q_tgt + tau / self.kp).reshape(n, 12)
 
     def _mpc_forces(self, p_h, loaded, roll, pitch, roll_des, pitch_des, heading_err, omega,
-                    vel, zb, v_cmd, w_cmd):
+                    vel, zb, v_cmd, w_cmd, active):
         """Stance forces (K, 4, 3) in H from the convex MPC, re-planned every
         ``mpc.decimation`` ticks per robot and held in between (zero for feet that lifted)."""
         p = self.cfg.mpc
         due = self.mpc_countdown <= 0
+        if active is not None:
+            due &= active
         self.mpc_countdown = np.where(due, p.decimation, self.mpc_countdown) - 1
         if due.any():
             r = np.flatnonzero(due)

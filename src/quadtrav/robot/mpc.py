@@ -99,14 +99,13 @@ class ConvexMpc:
         torque = (self.inv_inertia @ skew(feet)).transpose(0, 1, 3, 2, 4)  # (K, N, 3, 4, 3)
         b[:, :, 6:9, :] = p.dt * torque.reshape(k_robots, n, 3, 12)
         b[:, :, 9:12, :] = np.tile(p.dt / self.mass * np.eye(3), (1, 4))
-        # (matmul, not einsum: it goes through BLAS, an order of magnitude faster here)
-        bqp = (self.transfer[None] @ b[:, None]).transpose(0, 1, 3, 2, 4)
+        # (matmul, not einsum: it goes through BLAS, an order of magnitude faster here; only
+        # the angular and linear velocity rows of B are not zero)
+        bqp = (self.transfer[None, :, :, :, 6:12] @ b[:, None, :, 6:12]).transpose(0, 1, 3, 2, 4)
         bqp = bqp.reshape(k_robots, n * NX, n * 12)
         free = (self.a_powers[None] @ x0[:, None, :, None]).reshape(k_robots, n * NX)
         err = free - x_ref.reshape(k_robots, n * NX)
-        weighted_t = (bqp * self.state_weights[None, :, None]).transpose(0, 2, 1)
-        hess = weighted_t @ bqp
-        grad = (weighted_t @ err[..., None])[..., 0]
+        w = self.state_weights
         cones = self._cone_rows(normal, mu).reshape(k_robots, -1)
         out = np.zeros((k_robots, 4, 3))
         failed = np.zeros(k_robots, bool)
@@ -115,11 +114,13 @@ class ConvexMpc:
                 continue
             legs = np.flatnonzero(stance[r].reshape(-1))  # foot-steps in stance, step-major
             keep = (3 * legs[:, None] + np.arange(3)).reshape(-1)
-            h = hess[r][keep[:, None], keep]
+            columns = bqp[r][:, keep]  # the condensed dynamics of this robot's variables
+            weighted_t = (columns * w[:, None]).T
+            h = weighted_t @ columns
             h[np.diag_indices_from(h)] += p.force_weight
             a, upper, lower = self._constraints(len(legs))
             a[self._block_rows[len(legs)]] = np.tile(cones[r], len(legs))
-            x, _, flag, _ = daqp.solve(h, grad[r][keep], a, upper, lower,
+            x, _, flag, _ = daqp.solve(h, weighted_t @ err[r], a, upper, lower,
                                        self._sense[len(legs)])
             if flag not in _DAQP_OPTIMAL:
                 failed[r] = True

@@ -19,11 +19,10 @@ or removed.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import asdict
 from pathlib import Path
 
@@ -36,6 +35,7 @@ from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
 from quadtrav.fingerprint import code_sha256, file_sha256, fingerprint
 from quadtrav.heightmap import SUFFIX, Heightmap
+from quadtrav.parallel import worker_pool
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.figure import end_reasons_figure, trajectories_figure
@@ -197,9 +197,8 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     if todo:
         jobs = [(name, files[name], out_dir / f"{name}{SUFFIX}", robot.to_dict(), asdict(cfg),
                  digests[name]) for name in todo]
-        context = multiprocessing.get_context("spawn")
         simulated = 0.0
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool, \
+        with worker_pool(workers) as pool, \
                 tqdm(total=len(jobs), unit="terrain", desc="rollouts") as bar:
             futures = [pool.submit(_walk, job) for job in jobs]
             for future in as_completed(futures):

@@ -156,6 +156,18 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
         running = int((slot_trial >= 0).sum())
         return sum(done) + running * typical < cfg.simulated_s_per_map
 
+    def settled() -> int | None:
+        """The number of trials kept, once the finished trials in index order already
+        decide it (trials beyond it need not run on), else None."""
+        running = [i for i, t in enumerate(end_time) if t < 0]
+        prefix = running[0] if running else len(end_time)
+        if not running or prefix < cfg.trials_per_map:
+            return None
+        needed = trials_needed(np.array(end_time[:prefix]), cfg)
+        reached = sum(end_time[:needed]) >= cfg.simulated_s_per_map
+        return needed if needed <= prefix and (reached or needed == cfg.max_trials_per_map) \
+            else None
+
     def fill(slots: np.ndarray) -> None:
         mask = np.zeros(k, bool)
         poses, phase = np.zeros((k, 3)), np.zeros(k)
@@ -197,9 +209,11 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
                 progress(end_time[trial])
         slot_tick += 1
         if len(finished):
+            if settled() is not None:
+                break  # the trials still running would all be discarded
             fill(finished)
 
-    n_trials = trials_needed(np.array(end_time), cfg)
+    n_trials = settled() or trials_needed(np.array(end_time), cfg)
     rows = rows[:n_trials]
     counts = [len(r) for r in rows]
     table = np.concatenate([np.asarray(r) for r in rows if r]) if sum(counts) else \
