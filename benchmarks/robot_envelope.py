@@ -1,7 +1,7 @@
 """The quadruped's capability envelope: how far the blind trot controller gets in 10 s on
 single terrain features of increasing difficulty.
 
-    python benchmarks/robot_envelope.py [--seeds 3] [--out reports/robot]
+    python benchmarks/robot_envelope.py [--seeds 10] [--out reports/robot]
 
 Every run commands the rollout stage's forward speed (0.45 m/s, no turning) for 10 s from a
 start 1.5 m before the feature, in a 5 m wide corridor of heightmap terrain (0.05 m
@@ -26,11 +26,14 @@ run stops at a fall; the distance is then the distance at the fall.
 Flat ground gives the reference: distance in 10 s and the mean forward speed over the last
 5 s as a fraction of the command. Yaw-rate tracking: 10 s at 0.5 rad/s (standing and at
 0.45 m/s) and -0.5 rad/s (at 0.45 m/s), mean yaw rate over the last 8 s against the command.
+Endurance (``--endurance-minutes``, default 100): 20 robots walk circles of 3 m radius at the
+commanded speed on a flat 12 m heightmap until they have walked that many robot-minutes
+between them; it reports the falls and the largest roll and pitch.
 
 The robot and rollout parameters are composed from ``conf/`` like the pipeline's. All runs
 of one terrain type are stepped together in one :class:`quadtrav.robot.RobotBatch`. Writes
 ``envelope.json`` (every number) and ``envelope.png`` (distance vs feature size, four panels)
-to ``--out`` and prints a summary table and the wall time (about a minute on two cores).
+to ``--out`` and prints a summary table and the wall time (about 2.5 minutes on two cores).
 """
 
 from __future__ import annotations
@@ -70,7 +73,8 @@ BOX_DEPTH = 0.4  # m, obstacle extent along the path
 ROUGH_CELL = 0.15  # m, lattice of the rough-ground noise
 ROUGH_RAMP = 0.5  # m, the roughness amplitude grows from 0 over this distance
 YAW_RATE = 0.5  # rad/s, yaw-tracking command
-YAW_SETTLE = 2.0  # s, excluded from the yaw-rate mean
+YAW_SETTLE = 2.0  # s, excluded from the yaw-rate mean (and from the endurance attitude)
+ENDURANCE_RADIUS = 3.0  # m, of the circles walked for the no-fall check on flat ground
 
 
 @dataclass(frozen=True)
@@ -130,13 +134,13 @@ def jittered_start(x: float, y: float, seed: int) -> np.ndarray:
 
 def simulate(robot: RobotConfig, rollouts: RolloutsConfig, maps: list[Heightmap],
              map_of: np.ndarray, starts: np.ndarray, v_cmd: np.ndarray, w_cmd: np.ndarray,
-             ) -> dict[str, np.ndarray]:
-    """Run K robots (robot i on ``maps[map_of[i]]``) for ``DURATION``; a robot stops when
+             duration: float = DURATION) -> dict[str, np.ndarray]:
+    """Run K robots (robot i on ``maps[map_of[i]]``) for ``duration``; a robot stops when
     its trial would end in the rollout stage. Returns per-tick poses and end data."""
     models = [build_model(robot, m.heights, m.resolution) for m in maps]
     batch = RobotBatch(robot, [models[j] for j in map_of])
     batch.place(starts)
-    k, ticks = len(starts), int(round(DURATION / robot.control_dt))
+    k, ticks = len(starts), int(round(duration / robot.control_dt))
     running = np.ones(k, bool)
     end_tick = np.full(k, ticks)
     end_reason = np.full(k, -1)
@@ -255,6 +259,27 @@ def run_reference(robot: RobotConfig, rollouts: RolloutsConfig, seeds: int) -> d
     }
 
 
+def run_endurance(robot: RobotConfig, rollouts: RolloutsConfig, robots: int,
+                  minutes: float) -> dict:
+    """``robots`` robots walk circles of radius ``ENDURANCE_RADIUS`` on flat ground at the
+    commanded speed until they have ``minutes`` robot-minutes between them: falls, and the
+    largest roll and pitch after the first ``YAW_SETTLE`` seconds."""
+    flat = terrain("flat", 0.0, 0, width=LENGTH)
+    seconds = 60.0 * minutes / robots
+    centre = np.array([LENGTH / 2, LENGTH / 2 - ENDURANCE_RADIUS, 0.0])
+    starts = np.array([jittered_start(*centre[:2], seed) for seed in range(robots)])
+    speed = rollouts.speed_mps
+    out = simulate(robot, rollouts, [flat], np.zeros(robots, int), starts,
+                   np.full(robots, speed), np.full(robots, speed / ENDURANCE_RADIUS), seconds)
+    settle = int(round(YAW_SETTLE / robot.control_dt))
+    attitude = np.degrees(np.abs(out["poses"][settle:, :, 3:5]))
+    fell = [int(r) in (FELL, UNSTABLE) for r in out["end_reason"]]
+    return {"robots": robots, "seconds_each": round(seconds, 1),
+            "robot_minutes": round(robots * seconds / 60.0, 1), "radius_m": ENDURANCE_RADIUS,
+            "fell": int(sum(fell)), "max_roll_deg": round(float(attitude[..., 0].max()), 2),
+            "max_pitch_deg": round(float(attitude[..., 1].max()), 2)}
+
+
 def summarise(sweep: Sweep, runs: list[dict], seeds: int) -> list[dict]:
     rows = []
     for value in sweep.values:
@@ -322,6 +347,13 @@ def print_table(report: dict) -> None:
         print(f"yaw rate: v={r['v_cmd']:.2f} m/s, w={r['w_cmd']:+.2f} rad/s -> "
               f"{r['yaw_rate_radps']:+.3f} rad/s ({r['yaw_rate_fraction']:.1%}), seed {r['seed']}")
     print(f"yaw-rate tracking, mean: {yaw['yaw_rate_fraction']:.1%} of command")
+    print(f"flat ground, largest roll {max(r['max_roll_deg'] for r in flat['runs']):.1f} deg, "
+          f"pitch {max(r['max_pitch_deg'] for r in flat['runs']):.1f} deg (whole runs)")
+    if "endurance" in report:
+        e = report["endurance"]
+        print(f"endurance: {e['robot_minutes']:g} robot-minutes on flat ground ({e['robots']} "
+              f"robots, circles of {e['radius_m']:g} m): {e['fell']} fell, largest roll "
+              f"{e['max_roll_deg']:.1f} deg, pitch {e['max_pitch_deg']:.1f} deg")
     print()
     print("distance (m) per seed: '+' passed, '-' not passed, 'F' fell")
     print(f"{'feature':9s} {'size':>9s}  {'distances':28s} {'passed':>6s} {'fell':>5s}")
@@ -338,7 +370,10 @@ def print_table(report: dict) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seeds", type=int, default=3, help="start jitters per case")
+    parser.add_argument("--seeds", type=int, default=10, help="start jitters per case")
+    parser.add_argument("--endurance-minutes", type=float, default=100.0,
+                        help="robot-minutes walked on flat ground for the no-fall check "
+                             "(0 skips it)")
     parser.add_argument("--out", type=Path, default=ROOT / "reports" / "robot")
     args = parser.parse_args()
     if args.seeds < 1:
@@ -353,6 +388,12 @@ def main() -> None:
     start = time.perf_counter()
     report = run_reference(robot, rollouts, args.seeds)
     timings["flat_and_yaw"] = round(time.perf_counter() - start, 2)
+    if args.endurance_minutes > 0:
+        start = time.perf_counter()
+        report["endurance"] = run_endurance(robot, rollouts, 20, args.endurance_minutes)
+        timings["endurance"] = round(time.perf_counter() - start, 2)
+        print(f"  endurance: {args.endurance_minutes:g} robot-minutes in "
+              f"{timings['endurance']:.1f} s", flush=True)
     report["sweeps"] = {}
     for sweep in SWEEPS:
         start = time.perf_counter()

@@ -10,11 +10,17 @@ So a pool of several workers gives each one BLAS thread.
 from __future__ import annotations
 
 import multiprocessing
+import os
 from concurrent.futures import ProcessPoolExecutor
 
 
 def one_blas_thread() -> None:
-    """Limit this process's BLAS (and OpenMP) thread pools to one thread."""
+    """Limit this process's BLAS (and OpenMP) thread pools to one thread: the libraries
+    loaded already through threadpoolctl, those loaded later (a spawned worker of
+    ``python -m`` has not imported numpy yet when this runs) through the environment
+    variables they read when they load."""
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[name] = "1"
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)

@@ -279,3 +279,20 @@ def test_snapshot_covers_all_controller_memory(cfg):
     per_robot = {name for name, value in vars(controller).items()
                  if isinstance(value, np.ndarray) and value.shape[:1] == (5,)}
     assert per_robot == set(STATE_FIELDS)
+
+
+def test_a_flat_heightfield_walks_like_a_plane(cfg):
+    """The same gait on a plane and on a flat hfield (same contact settings: pyramid cones,
+    default impratio and zero margins for both geoms): speed and attitude agree."""
+    plane = build_model(cfg)
+    hfield = model_of(cfg, flat_map(10, 6))
+    batch = RobotBatch(cfg, [plane, hfield])
+    batch.place(np.array([[1.5, 3.0, 0.0], [1.5, 3.0, 0.0]]))
+    poses = run(batch, 0.45, 0.0, ticks_for(cfg, 6.0))
+    settled = ticks_for(cfg, 2.0)
+    speed = (poses[-1, :, 0] - poses[settled, :, 0]) / 4.0
+    assert speed[1] == pytest.approx(speed[0], rel=0.03)
+    tilt = tilt_deg(poses[settled:, :, 3:]).max(axis=0)
+    assert tilt.max() < 3.0 and abs(tilt[1] - tilt[0]) < 1.0
+    heights = poses[settled:, :, 2].mean(axis=0)
+    assert heights[1] == pytest.approx(heights[0], abs=0.01)
