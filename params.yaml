@@ -3,7 +3,7 @@
 terrain:
   size_m: 10.0
   resolution_m: 0.05
-  difficulty: [0.3, 1.0]
+  difficulty: [0.5, 1.0]
   sets:
     train60: {maps: 60, seed: 60}
     train12: {maps: 12, subset_of: train60}
@@ -11,7 +11,7 @@ terrain:
     test: {maps: 24, seed: 24}
   families:
     hills:
-      slope_deg: [0.0, 40.0]
+      slope_deg: [0.0, 60.0]
       feature_m: 1.5
     slopes:
       slope_deg: [0.0, 40.0]
@@ -121,7 +121,7 @@ rollouts:
   trials_per_map: 24
   simulated_s_per_map: 320.0
   max_trials_per_map: 400
-  repeats: 1
+  repeats: 3
   jitter_m: 0.02
   jitter_deg: 2.0
   duration_s: 20.0

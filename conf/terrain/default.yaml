@@ -5,11 +5,12 @@
 # at 0.05 m a 0.3 m stair tread still spans 6 samples and a 0.1 m bar 2.
 size_m: 10.0
 resolution_m: 0.05
-# Maps of a set span this range of difficulty (0 = flat, 1 = impossible). Below 0.3 every
-# family is nearly flat for the robot (steps < 9 cm, ramps < 12 deg, noise < 7.5 cm,
-# obstacles < 15 cm) and adds only traversable samples: with [0, 1] the dataset was 83%
-# traversable, with [0.3, 1] (and the obstacle densities below) it is about two thirds.
-difficulty: [0.3, 1.0]
+# Maps of a set span this range of difficulty (0 = flat, 1 = impossible). Re-spanned for the
+# MPC trot, which walks much more than the virtual-model trot did: with [0.3, 1] the test set
+# was 76% traversable and hills 99.8% (one class); with [0.5, 1] and hills up to 60 degrees
+# it is 59%, every family between 31% (rough) and 76% (holes). Measured on the test set,
+# rollouts.repeats=3 and 160 s per map (the default walks 320 s).
+difficulty: [0.5, 1.0]
 
 sets:
   train60: {maps: 60, seed: 60}          # the improved model's 60 maps
@@ -21,7 +22,7 @@ sets:
 # [easy, hard] pair interpolated by the map's difficulty; other ranges are drawn at random.
 families:
   hills:
-    slope_deg: [0.0, 40.0]
+    slope_deg: [0.0, 60.0]   # steepest local slope; the robot climbs 25 deg, not 30
     feature_m: 1.5
   slopes:
     slope_deg: [0.0, 40.0]
