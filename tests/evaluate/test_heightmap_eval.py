@@ -28,9 +28,9 @@ from quadtrav.train.config import model_config
 from quadtrav.train.model import build_cnn
 from tests.conftest import assert_one_line_error, run_module, tiny_params
 
-ROLLOUTS = {"trials_per_map": 4, "max_trials_per_map": 4, "simulated_s_per_map": 0.0,
-            "duration_s": 4.0, "batch_size": 4}
-"""Four 4 s trials: about 80 labeled samples of both classes on the map below, in ~2 s."""
+ROLLOUTS = {"trials_per_map": 8, "max_trials_per_map": 8, "simulated_s_per_map": 0.0, "repeats": 1,
+            "duration_s": 4.0, "batch_size": 8}
+"""Eight 4 s trials, one walk each: labeled samples of both classes on the map below."""
 CALIBRATION = {"flat_advancement_m": 0.6573, "flat_speed_mps": 0.4382,
                "commanded_speed_mps": 0.45, "window_s": 1.5}
 FAST = ["--set", "evaluate.maps.headings=4", "--model", "baseline", "--no-progress"]
