@@ -188,3 +188,13 @@ def test_trials_come_in_whole_groups_of_repeats():
     assert trials_needed(np.full(12, 5.0), cfg) == 6  # the minimum of 4 -> 6
     odd = short(repeats=3, trials_per_map=4, max_trials_per_map=10, simulated_s_per_map=100.0)
     assert trials_needed(np.full(10, 1.0), odd) == 9  # never past the maximum
+
+
+def test_a_started_group_of_repeats_is_walked_whole(robot):
+    """A budget met in the middle of a group (5 trials of 3 repeats) still walks the group
+    to its end: 6 trials, two whole groups."""
+    cfg = short(repeats=3, trials_per_map=5, max_trials_per_map=9, simulated_s_per_map=1.0,
+                batch_size=2)
+    rollouts = walk_terrain(flat(), robot, cfg, map_seed=3)
+    assert rollouts.n_trials == 6
+    np.testing.assert_array_equal(rollouts.group, [0, 0, 0, 1, 1, 1])

@@ -149,8 +149,8 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
         started = len(rows)
         if started >= cfg.max_trials_per_map:
             return False
-        if started < cfg.trials_per_map:
-            return True
+        if started < cfg.trials_per_map or started % cfg.repeats:
+            return True  # the minimum, or the rest of a started group of repeats
         done = [t for t in end_time if t >= 0]
         typical = float(np.mean(done)) if done else cfg.duration_s
         running = int((slot_trial >= 0).sum())
