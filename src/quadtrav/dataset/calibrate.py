@@ -31,6 +31,7 @@ def flat_advancement(robot: RobotConfig, rollouts: RolloutsConfig, label: LabelC
         **rollouts.__dict__, "trials_per_map": cfg.robots, "max_trials_per_map": cfg.robots,
         "simulated_s_per_map": 0.0, "duration_s": cfg.duration_s,
         "batch_size": cfg.robots, "start_margin_m": (n - 1) * _RESOLUTION / 2 - 0.5,
+        "repeats": 1,  # independent robots: the calibration is a mean, not a patch's label
     })
     result = walk_terrain(flat, robot, walk, map_seed=0)
     steps = int(round(label.window_s * rollouts.record_hz))
