@@ -35,6 +35,11 @@ def confusion_figure(counts: np.ndarray, title: str) -> Figure:
     return fig
 
 
+def _number(value) -> float:
+    """A metric for plotting: None (not defined, e.g. a family without samples) is NaN."""
+    return np.nan if value is None else float(value)
+
+
 def family_figure(per_family: Mapping[str, Mapping[str, Mapping[str, float]]]) -> Figure:
     """Test accuracy per terrain family, one bar per classifier (``per_family[classifier]
     [family]["accuracy"]``), with each family's traversable share as a reference line."""
@@ -45,12 +50,12 @@ def family_figure(per_family: Mapping[str, Mapping[str, Mapping[str, float]]]) -
                            layout="constrained")
     positions = np.arange(len(families))
     for index, name in enumerate(classifiers):
-        values = [per_family[name].get(f, {}).get("accuracy", np.nan) for f in families]
+        values = [_number(per_family[name].get(f, {}).get("accuracy")) for f in families]
         ax.bar(positions + (index - (len(classifiers) - 1) / 2) * width, values, width,
                label=name)
     first = per_family[classifiers[0]] if classifiers else {}
-    majority = [max(first.get(f, {}).get("traversable_share", np.nan),
-                    1 - first.get(f, {}).get("traversable_share", np.nan)) for f in families]
+    shares = [_number(first.get(f, {}).get("traversable_share")) for f in families]
+    majority = [max(share, 1 - share) for share in shares]
     ax.scatter(positions, majority, marker="_", s=400, color="black", zorder=3,
                label="majority class")
     ax.set_xticks(positions, families)
