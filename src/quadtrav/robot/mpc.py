@@ -136,8 +136,7 @@ class ConvexMpc:
             p = self.p
             rows = np.arange(5 * feet).reshape(feet, 5, 1)
             cols = (3 * np.arange(feet)[:, None, None] + np.arange(3)).reshape(feet, 1, 3)
-            self._block_rows[feet] = tuple(np.broadcast_arrays(rows, cols))
-            self._block_rows[feet] = tuple(i.reshape(-1) for i in self._block_rows[feet])
+            self._block_rows[feet] = tuple(i.reshape(-1) for i in np.broadcast_arrays(rows, cols))
             self._bounds[feet] = (np.tile([p.f_max, 0.0, 0.0, 0.0, 0.0], feet),
                                   np.tile([p.f_min, -1e30, -1e30, -1e30, -1e30], feet))
             self._sense[feet] = np.zeros(5 * feet, np.int32)
