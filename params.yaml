@@ -134,7 +134,19 @@ rollouts:
   end: {edge_margin_m: 0.6, max_tilt_deg: 50.0, max_speed_mps: 5.0}
 dataset:
   sets: [train60, train12, val, test]
-  label: {window_s: 1.5, threshold_share: 0.5, warmup_s: 1.0}
+  label: {window_s: 2.0, threshold_share: 0.6, reference: distance, warmup_s: 1.0}
+  rules:
+    sets: [val, test]
+    traversable_range: [0.35, 0.7]
+    candidates:
+    - {window_s: 1.5, threshold_share: 0.5, reference: time}
+    - {window_s: 1.0, threshold_share: 0.5, reference: time}
+    - {window_s: 3.0, threshold_share: 0.5, reference: time}
+    - {window_s: 1.0, threshold_share: 0.5, reference: distance}
+    - {window_s: 1.5, threshold_share: 0.5, reference: distance}
+    - {window_s: 1.5, threshold_share: 0.6, reference: distance}
+    - {window_s: 2.0, threshold_share: 0.6, reference: distance}
+    - {window_s: 3.0, threshold_share: 0.5, reference: distance}
   patch: {size: 32, side_m: 1.6, ahead_m: 0.3}
   calibration: {robots: 8, duration_s: 10.0}
   same_patch: {xy_m: 0.1, yaw_deg: 5.0}
@@ -175,7 +187,7 @@ models:
     dropout: 0.5
 train: {seed: 0, max_samples: 1750000, epoch_samples: 0, max_epochs: 100, patience: 5,
   batch_size: 256, val_set: val, num_workers: 0, accelerator: auto, deterministic: true,
-  num_threads: 2, progress_bar: true}
+  num_threads: 2, progress_bar: true, target: hard}
 optimizers:
   adam:
     name: adam

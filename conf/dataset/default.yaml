@@ -1,12 +1,34 @@
-# Labels and patches. A sample is traversable when the robot advanced along its heading,
-# over the next window_s, at least threshold_share of what it achieves on flat ground in the
-# same window (measured by simulation each run: see reports/dataset.json "calibration"),
-# and did not fall within the window.
+# Labels and patches. A sample is traversable when the robot advanced along its heading at
+# least threshold_share of what it achieves on flat ground in window_s (measured by
+# simulation each run: see reports/dataset.json "calibration"). reference: distance (the
+# paper's wording) asks that this distance be reached at some time within the window,
+# before any fall; time (IDSIA's) asks for it at the window's end with no fall in the
+# window. The rule was chosen by measurement (rules, below): on val at the default scale,
+# d 6.1% at 67% traversable, the lowest of the rules with a class balance in range
+# (IDSIA's time rule, 1.5 s and 0.5: d 7.8%).
 sets: [train60, train12, val, test]
 label:
-  window_s: 1.5          # IDSIA's window
-  threshold_share: 0.5
+  window_s: 2.0
+  threshold_share: 0.6   # 0.54 m ahead within 2 s (0.9 m in 2 s on flat ground)
+  reference: distance
   warmup_s: 1.0          # start-up transient dropped
+# Candidate label rules, compared every run on the rollouts of `sets` (reports/dataset.json
+# "label_rules", figure reports/dataset/label_rules.png): each rule's pair disagreement d
+# among repeats on the same patch and its traversable share. The best is the lowest d on
+# the first set among the rules with a traversable share inside traversable_range on
+# every set; the report says whether it is dataset.label (it never switches by itself).
+rules:
+  sets: [val, test]      # decided on val; test is reported, not used to choose
+  traversable_range: [0.35, 0.70]
+  candidates:
+    - {window_s: 1.5, threshold_share: 0.5, reference: time}      # IDSIA's rule
+    - {window_s: 1.0, threshold_share: 0.5, reference: time}
+    - {window_s: 3.0, threshold_share: 0.5, reference: time}      # a longer window
+    - {window_s: 1.0, threshold_share: 0.5, reference: distance}
+    - {window_s: 1.5, threshold_share: 0.5, reference: distance}
+    - {window_s: 1.5, threshold_share: 0.6, reference: distance}
+    - {window_s: 2.0, threshold_share: 0.6, reference: distance}
+    - {window_s: 3.0, threshold_share: 0.5, reference: distance}
 patch:
   size: 32               # 32 x 32 samples: the CNN's input
   side_m: 1.6            # 0.05 m per sample, the map resolution

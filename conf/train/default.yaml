@@ -20,3 +20,7 @@ accelerator: auto      # a GPU when there is one, else the CPU
 deterministic: true    # torch.use_deterministic_algorithms: same seed, same weights
 num_threads: 2         # torch CPU threads (0 = torch's default, one per core)
 progress_bar: true
+# The loss's target: hard (cross-entropy on the hard label, the paper's setting) or soft
+# (on the success fraction p of the repeated walks over each patch, dataset files' "p").
+# Accuracy is always measured against the hard label.
+target: hard

@@ -1,6 +1,7 @@
 """The label function: advancement over the window against the flat-ground threshold."""
 
 import numpy as np
+import pytest
 
 from quadtrav.dataset.config import LabelConfig
 from quadtrav.dataset.labels import label_samples
@@ -90,3 +91,44 @@ def test_left_map_window_past_the_end_is_dropped():
 def test_unstable_trials_are_dropped_whole():
     result = label_samples(trials((walking, 6.0, "unstable")), CFG, FLAT, HZ)
     assert len(result.rows) == 0
+
+
+DISTANCE = LabelConfig(window_s=1.5, threshold_share=0.5, warmup_s=1.0, reference="distance")
+
+
+def brisk(t):  # 0.5 m/s: the threshold, 0.33 m, is passed 0.7 s (14 samples) after a sample
+    return np.full_like(t, 0.5)
+
+
+def test_distance_reference_counts_a_threshold_reached_before_a_fall():
+    """Under the distance rule every sample at least 0.7 s before the fall is traversable,
+    while the time rule calls every sample whose window holds the fall not traversable."""
+    rollouts = trials((brisk, 6.0, "fell"))
+    by_distance = label_samples(rollouts, DISTANCE, FLAT, HZ)
+    t_distance = rollouts.t[by_distance.rows]
+    assert t_distance.max() == 6.0  # samples up to the fall are labeled
+    assert (by_distance.label == (t_distance <= 6.0 - 0.7 + 1e-9)).all()
+    by_time = label_samples(rollouts, CFG, FLAT, HZ)
+    assert (by_time.label == (rollouts.t[by_time.rows] < 6.0 - 1.5)).all()
+    assert by_distance.label.sum() > by_time.label.sum()
+
+
+def test_distance_reference_labels_a_reached_threshold_near_the_end():
+    """A trial that ends without a fall: a sample whose window runs past the end is labeled
+    when the threshold was reached before the end (its outcome is known), dropped if not."""
+    rollouts = trials((brisk, 5.0, "left_map"))
+    result = label_samples(rollouts, DISTANCE, FLAT, HZ)
+    t = rollouts.t[result.rows]
+    assert result.label.all()
+    assert t.max() == pytest.approx(5.0 - 0.7)
+
+
+def test_distance_reference_stalled_is_not_traversable():
+    result = label_samples(trials((stopped, 6.0, "timeout")), DISTANCE, FLAT, HZ)
+    assert len(result.rows) and not result.label.any()
+
+
+def test_an_unknown_reference_is_refused():
+    with pytest.raises(ValueError, match="reference"):
+        label_samples(trials((walking, 6.0, "timeout")),
+                      LabelConfig(reference="sideways"), FLAT, HZ)

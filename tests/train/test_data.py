@@ -98,3 +98,26 @@ def test_wrong_patch_size_and_nan_are_refused(tmp_path, files):
     patch_set.save(tmp_path / "nan.npz")
     with pytest.raises(QuadtravError, match="NaN"):
         load_patches(tmp_path / "nan.npz")
+
+
+def test_soft_batches_carry_each_patchs_success_fraction(tmp_path):
+    patch_set = synthetic_set(200, seed=3)
+    patch_set.p = np.where(patch_set.label == 1, 0.75, 0.25).astype(np.float32)
+    path = tmp_path / "soft.npz"
+    patch_set.save(path)
+    dm = PatchDataModule(path, path, batch_size=64, seed=0, target="soft")
+    dm.setup("fit")
+    for x, y, p in dm.train_dataloader():
+        assert p.dtype == torch.float32 and len(p) == len(y) == len(x)
+        np.testing.assert_array_equal(p.numpy(), np.where(y.numpy() == 1, 0.75, 0.25))
+    hard = PatchDataModule(path, path, batch_size=64, seed=0)
+    hard.setup("fit")
+    assert all(len(batch) == 2 for batch in hard.train_dataloader())  # patches, labels
+
+
+def test_success_fractions_outside_0_1_are_refused(tmp_path):
+    patch_set = synthetic_set(50, seed=4)
+    patch_set.p = np.full(50, 1.5, np.float32)
+    patch_set.save(tmp_path / "bad_p.npz")
+    with pytest.raises(QuadtravError, match=r"bad_p\.npz: 'p' must lie in \[0, 1\]"):
+        load_patches(tmp_path / "bad_p.npz")

@@ -145,3 +145,5 @@ def test_unknown_model_and_bad_train_values_are_named():
         train_config(compose(["train.batch_size=0"]))
     with pytest.raises(QuadtravError, match=r"train\.accelerator"):
         train_config(compose(["train.accelerator=tpu"]))
+    with pytest.raises(QuadtravError, match=r"train\.target: must be one of hard, soft"):
+        train_config(compose(["train.target=fuzzy"]))

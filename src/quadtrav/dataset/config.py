@@ -12,6 +12,11 @@ class LabelConfig:
     threshold_share: float = 0.5
     """Traversable: advanced at least this share of what the robot achieves on flat ground
     in the same window (calibrated by simulation, see :mod:`quadtrav.dataset.calibrate`)."""
+    reference: str = "time"
+    """'time': the advancement at the window's end counts, and a fall within the window makes
+    the sample not traversable. 'distance' (the paper's wording: "traversed the threshold
+    distance"): traversable when the threshold distance is reached at any time within the
+    window, even if the robot falls after reaching it."""
     warmup_s: float = 1.0
     """Samples this soon after a trial's start are dropped (the start-up transient)."""
 
@@ -47,12 +52,29 @@ class SamePatch:
 
 
 @dataclass
+class RuleComparison:
+    """Candidate label rules compared by how repeatable their labels are
+    (:mod:`quadtrav.dataset.rules`, ``label_rules`` in ``reports/dataset.json``)."""
+
+    sets: list[str] = field(default_factory=lambda: ["val"])
+    """The sets the rules are compared on (each must be in ``dataset.sets``); the first one
+    decides which rule is best. Not ``test``: the rule is chosen before anything is measured
+    on the held-out set."""
+    traversable_range: list[float] = field(default_factory=lambda: [0.35, 0.70])
+    """A rule qualifies when its labels' traversable share lies in this range on every
+    compared set; the best is the qualifying rule with the lowest pair disagreement."""
+    candidates: list[LabelConfig] = field(default_factory=list)
+    """The rules compared; ``dataset.label`` is always compared too."""
+
+
+@dataclass
 class DatasetConfig:
     sets: list[str] = field(default_factory=lambda: ["train60", "train12", "val", "test"])
     label: LabelConfig = field(default_factory=LabelConfig)
     patch: PatchConfig = field(default_factory=PatchConfig)
     calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
     same_patch: SamePatch = field(default_factory=SamePatch)
+    rules: RuleComparison = field(default_factory=RuleComparison)
     balance: str = "none"
     """'none' keeps every labeled sample; 'undersample' drops samples of the larger class at
     random (seeded) until the classes are equal, in each of ``train_sets``. Never applied

@@ -66,3 +66,39 @@ def repeatability_figure(report: dict) -> Figure:
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
     return fig
+
+
+def rules_figure(comparison: dict) -> Figure:
+    """Each candidate label rule's pair disagreement against its traversable share, one
+    panel per compared set, the qualifying share range shaded and the best rule marked."""
+    from quadtrav.dataset.rules import deciding_d
+
+    sets = comparison["sets"]
+    fig, axes = plt.subplots(1, len(sets), figsize=(6.2 * len(sets), 4.6), squeeze=False,
+                             constrained_layout=True)
+    low, high = comparison["traversable_range"]
+    for ax, name in zip(axes[0], sets, strict=True):
+        ax.axvspan(100 * low, 100 * high, color="0.92", zorder=0,
+                   label="qualifying class balance")
+        for entry in comparison["rules"]:
+            score = entry["sets"][name]
+            if score["traversable_share"] is None:
+                continue
+            x, y = 100 * score["traversable_share"], 100 * deciding_d(score)
+            best = entry["name"] == comparison["best"]
+            ax.scatter(x, y, s=70 if best else 30, zorder=3,
+                       marker="*" if entry["configured"] else "o",
+                       color="C3" if best else ("C0" if entry["rule"]["reference"] == "time"
+                                                else "C2"))
+            ax.annotate(entry["name"], (x, y), fontsize=7, xytext=(4, 3),
+                        textcoords="offset points")
+        ax.set_xlabel("traversable share of the labels (%)")
+        ax.set_ylabel("pair disagreement d (%)")
+        ax.set_title(f"{name}" + (" (decides)" if name == comparison["decided_on"] else ""),
+                     fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8, loc="lower left")
+    fig.suptitle("Label rules: repeatability against class balance (star: dataset.label; "
+                 f"red: best qualifying, {comparison['best']}; blue: time, green: distance)",
+                 fontsize=10)
+    return fig

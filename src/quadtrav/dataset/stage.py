@@ -28,13 +28,14 @@ from tqdm import tqdm
 from quadtrav import tracking
 from quadtrav.atomic import write_json
 from quadtrav.config import flatten, load_params, run_stage, section
-from quadtrav.dataset.calibrate import flat_advancement
+from quadtrav.dataset.calibrate import advancement_on, flat_walk
 from quadtrav.dataset.config import DatasetConfig
-from quadtrav.dataset.figure import examples_figure, repeatability_figure
-from quadtrav.dataset.labels import label_samples
+from quadtrav.dataset.figure import examples_figure, repeatability_figure, rules_figure
+from quadtrav.dataset.labels import REFERENCES, label_samples
 from quadtrav.dataset.patches import extract
 from quadtrav.dataset.records import PatchSet
 from quadtrav.dataset.repeats import Disagreement, disagreement, hard_label, success_fraction
+from quadtrav.dataset.rules import Walked, compare_rules, deciding_d
 from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
 from quadtrav.heightmap import SUFFIX, Heightmap
@@ -150,6 +151,7 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     cfg = section(loaded, "dataset", DatasetConfig, where=params)
     if cfg.balance not in ("none", "undersample"):
         raise QuadtravError(f"{params}: dataset.balance", "must be 'none' or 'undersample'")
+    check_rules(cfg, params)
     rollouts_cfg = section(loaded, "rollouts", RolloutsConfig, where=params)
     robot = robot_config(loaded, params)
     members, files = terrains_of(cfg.sets, terrain_dir)
@@ -159,7 +161,9 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
                                 "no such rollout file (run the rollouts stage first)")
 
     started = time.perf_counter()
-    calibration = flat_advancement(robot, rollouts_cfg, cfg.label, cfg.calibration)
+    walk = flat_walk(robot, rollouts_cfg, cfg.calibration)
+    calibration = {**advancement_on(walk, cfg.label, rollouts_cfg.record_hz),
+                   "commanded_speed_mps": rollouts_cfg.speed_mps}
     print(f"dataset: flat-ground advancement {calibration['flat_advancement_m']:.3f} m in "
           f"{cfg.label.window_s:g} s ({calibration['flat_speed_mps']:.3f} m/s commanded "
           f"{rollouts_cfg.speed_mps:g}); traversable from "
@@ -196,10 +200,19 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     report["traversable_share"] = round(positives / max(total, 1), 4)
     held = [n for set_name, names in members.items() if set_name != "train12" for n in names]
     report["repeatability"] = repeatability_report(sorted(set(held)), per_terrain)
+    report["label_rules"] = compare_rules(
+        cfg.label, cfg.rules,
+        {set_name: {name: Walked(TerrainRollouts.load(rollout_dir / f"{name}{SUFFIX}"),
+                                 per_terrain[name]["family"]) for name in members[set_name]}
+         for set_name in cfg.rules.sets},
+        lambda rule: advancement_on(walk, rule, rollouts_cfg.record_hz)["flat_advancement_m"],
+        rollouts_cfg.record_hz, cfg.same_patch)
+    print(rules_summary(report["label_rules"]))
     write_json(metrics_file, report)
     first = next(iter(sets.values()))
     save_png(examples_figure(first, cfg.patch), figure_file)
     save_png(repeatability_figure(report), figure_file.parent / "repeatability.png")
+    save_png(rules_figure(report["label_rules"]), figure_file.parent / "label_rules.png")
     seconds = time.perf_counter() - started
 
     with tracking.start_run("dataset", params=flatten({"dataset": asdict(cfg)})):
@@ -217,6 +230,46 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         f"{name} {set_summary(stats)}" for name, stats in report["sets"].items())
         + f" -> {out_dir}/ in {seconds:.0f} s")
     return report
+
+
+def check_rules(cfg: DatasetConfig, params: Path) -> None:
+    """One clear error for a label rule or a rule comparison the stage cannot run."""
+    rules = [("dataset.label", cfg.label)] + [
+        (f"dataset.rules.candidates[{i}]", rule) for i, rule in enumerate(cfg.rules.candidates)]
+    for key, rule in rules:
+        if rule.reference not in REFERENCES:
+            raise QuadtravError(f"{params}: {key}.reference",
+                                f"must be one of {', '.join(REFERENCES)}, not '{rule.reference}'")
+    missing = [name for name in cfg.rules.sets if name not in cfg.sets]
+    if missing or not cfg.rules.sets:
+        raise QuadtravError(f"{params}: dataset.rules.sets",
+                            f"must be a non-empty subset of dataset.sets {cfg.sets}"
+                            + (f" ({', '.join(missing)} is not)" if missing else ""))
+    if len(cfg.rules.traversable_range) != 2:
+        raise QuadtravError(f"{params}: dataset.rules.traversable_range",
+                            "must be [low, high]")
+
+
+def rules_summary(comparison: dict) -> str:
+    """The rule comparison in a few lines: each rule's d and balance on the deciding set."""
+    deciding = comparison["decided_on"]
+    lines = [f"dataset: label rules on {deciding} (pair disagreement d, traversable share):"]
+    for entry in comparison["rules"]:
+        score = entry["sets"][deciding]
+        mark = "*" if entry["configured"] else " "
+        lines.append(f"  {mark} {entry['name']:32s} d {100 * deciding_d(score):5.1f}%  "
+                     f"{100 * (score['traversable_share'] or 0):3.0f}% traversable"
+                     + ("" if entry["qualifies"] else "  (balance out of range)"))
+    best = comparison["best"]
+    lines.append(f"dataset: best qualifying rule: {best}"
+                 + ("" if comparison["configured_is_best"]
+                    else f" (dataset.label is {rule_name_of(comparison)})"))
+    return "\n".join(lines)
+
+
+def rule_name_of(comparison: dict) -> str:
+    """The name of the configured rule in a comparison."""
+    return next(e["name"] for e in comparison["rules"] if e["configured"])
 
 
 def set_summary(stats: dict) -> str:

@@ -24,6 +24,7 @@ from quadtrav.errors import QuadtravError
 PADDINGS = ("valid", "same")
 POOLINGS = ("each", "last", "none")
 ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
+TARGETS = ("hard", "soft")
 
 
 @dataclass
@@ -116,6 +117,10 @@ class TrainConfig:
     num_threads: int
     """Torch CPU threads (0 = leave torch's default)."""
     progress_bar: bool
+    target: str = "hard"
+    """'hard': cross-entropy on the hard label (the paper's setting); 'soft': on the share
+    of the walks over the patch that got through (``rollouts.repeats`` > 1 gives more than
+    one walk per patch). Accuracy is measured against the hard label either way."""
 
     def samples_per_epoch(self, train_samples: int) -> int:
         return self.epoch_samples or train_samples
@@ -168,6 +173,8 @@ def train_config(cfg: DictConfig, where: str | Path = "params.yaml") -> TrainCon
     for field_name in ("epoch_samples", "num_workers", "num_threads"):
         if getattr(train, field_name) < 0:
             raise QuadtravError(f"{where}: train.{field_name}", "must not be negative")
+    if train.target not in TARGETS:
+        raise QuadtravError(f"{where}: train.target", f"must be one of {', '.join(TARGETS)}")
     if train.accelerator not in ACCELERATORS:
         raise QuadtravError(f"{where}: train.accelerator",
                             f"must be one of {', '.join(ACCELERATORS)}")

@@ -33,15 +33,18 @@ class PatchDataModule(L.LightningDataModule):
     that many samples of it (a new draw each epoch; more than the set repeats it).
 
     ``train`` and ``val`` are file paths (loaded and checked in :meth:`setup`) or sets
-    already loaded with :func:`load_patches`.
+    already loaded with :func:`load_patches`. With ``target="soft"`` batches carry each
+    patch's success fraction p as a third tensor (see :mod:`quadtrav.train.module`).
     """
 
     def __init__(self, train: str | Path | PatchTensors, val: str | Path | PatchTensors,
                  batch_size: int, seed: int, patch_size: int | None = None,
                  num_workers: int = 0, pin_memory: bool = False,
-                 size_key: str = "patch_size", epoch_samples: int = 0):
+                 size_key: str = "patch_size", epoch_samples: int = 0,
+                 target: str = "hard"):
         super().__init__()
         self.epoch_samples = epoch_samples
+        self.soft = target == "soft"
         self._sources = (train, val)
         self.batch_size, self.seed = batch_size, seed
         self.patch_size, self.size_key = patch_size, size_key
@@ -74,6 +77,6 @@ class PatchDataModule(L.LightningDataModule):
     def _loader(self, data: PatchTensors, sampler: BatchSampler) -> DataLoader:
         # batch_size=None: the sampler yields whole index lists and PatchBatches gathers
         # each batch in one indexing call, instead of collating samples one by one.
-        return DataLoader(PatchBatches(data), sampler=sampler, batch_size=None,
+        return DataLoader(PatchBatches(data, self.soft), sampler=sampler, batch_size=None,
                           num_workers=self.num_workers, pin_memory=self.pin_memory,
                           persistent_workers=self.num_workers > 0)

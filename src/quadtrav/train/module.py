@@ -1,5 +1,10 @@
 """The LightningModule: cross-entropy on the CNN's logits, per-epoch loss and accuracy.
 
+The loss is cross-entropy against the hard label (``train.target: hard``, the paper's
+setting) or against the soft target (1 - p, p), p the success fraction of the walks over
+the patch (``train.target: soft``; batches then carry p as a third tensor). Accuracy is
+always against the hard label.
+
 Losses and accuracies are exact means over every sample of an epoch (summed per batch on
 the device, read once at the epoch's end), not means of batch means. The epoch's numbers
 are in :meth:`TraversabilityModule.epoch_metrics`; ``val_acc`` and ``val_loss`` are also
@@ -58,9 +63,13 @@ class TraversabilityModule(L.LightningModule):
         self._step("val", batch)
 
     def _step(self, split: str, batch) -> torch.Tensor:
-        patches, labels = batch
+        patches, labels, *soft = batch
         logits = self.net(patches)
-        loss = F.cross_entropy(logits, labels)
+        if soft:
+            p = soft[0].to(logits.dtype)
+            loss = F.cross_entropy(logits, torch.stack([1.0 - p, p], dim=1))
+        else:
+            loss = F.cross_entropy(logits, labels)
         sums = self._sums.get(split)
         if sums is None:
             dtype = torch.float32 if logits.device.type == "mps" else torch.float64  # no f64

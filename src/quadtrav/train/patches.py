@@ -18,11 +18,13 @@ from quadtrav.errors import QuadtravError
 
 @dataclass
 class PatchTensors:
-    """The patches (float16, N x P x P) and labels (int64, N) of one set."""
+    """The patches (float16, N x P x P), hard labels (int64, N) and success fractions p
+    (float32, N: the share of the walks over each patch that got through) of one set."""
 
     patches: torch.Tensor
     labels: torch.Tensor
     path: Path
+    p: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -57,19 +59,27 @@ def load_patches(path: str | Path, patch_size: int | None = None,
         kind = "traversable (1)" if classes[0] == 1 else "non-traversable (0)"
         raise QuadtravError(path, f"all {len(labels)} labels are {kind}: a classifier needs "
                                   "both classes")
-    return PatchTensors(torch.from_numpy(patches), torch.from_numpy(labels), path)
+    p = np.asarray(patch_set.p, dtype=np.float32)  # PatchSet.load checked it is in [0, 1]
+    return PatchTensors(torch.from_numpy(patches), torch.from_numpy(labels), path,
+                        torch.from_numpy(p))
 
 
 class PatchBatches(torch.utils.data.Dataset):
-    """Indexed by a list of sample indices (from a BatchSampler): one float32 batch."""
+    """Indexed by a list of sample indices (from a BatchSampler): one float32 batch of
+    patches and their hard labels, and with ``soft`` their success fractions p too."""
 
-    def __init__(self, data: PatchTensors):
-        self.data = data
+    def __init__(self, data: PatchTensors, soft: bool = False):
+        if soft and data.p is None:
+            raise ValueError(f"{data.path}: soft targets need the patches' success fractions")
+        self.data, self.soft = data, soft
 
     def __len__(self) -> int:
         return len(self.data)
 
-    def __getitem__(self, indices: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
+    def __getitem__(self, indices: list[int]) -> tuple[torch.Tensor, ...]:
         index = torch.as_tensor(indices)
         patches = self.data.patches[index].to(torch.float32).unsqueeze(1)
+        if self.soft:
+            assert self.data.p is not None
+            return patches, self.data.labels[index], self.data.p[index]
         return patches, self.data.labels[index]

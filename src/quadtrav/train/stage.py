@@ -105,7 +105,8 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
     print(f"train {model}: config from {source}; {n_train} training patches "
           f"({cfg.train_set}, {train_data.traversable_share:.0%} traversable), "
           f"{n_val} validation ({train.val_set}); up to {epochs} epochs of {per_epoch}, "
-          f"optimizer {cfg.optimizer.name}, seed {train.seed}", flush=True)
+          f"optimizer {cfg.optimizer.name}, {train.target} targets, seed {train.seed}",
+          flush=True)
 
     import lightning as L
     from lightning.pytorch.callbacks import EarlyStopping
@@ -120,7 +121,7 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
     use_cuda = torch.cuda.is_available() and train.accelerator in ("auto", "gpu", "cuda")
     datamodule = PatchDataModule(train_data, val_data, train.batch_size, train.seed,
                                  num_workers=train.num_workers, pin_memory=use_cuda,
-                                 epoch_samples=train.epoch_samples)
+                                 epoch_samples=train.epoch_samples, target=train.target)
     L.seed_everything(train.seed, workers=True, verbose=False)
     net = build_cnn(cfg.architecture())
     module = TraversabilityModule(net, cfg.optimizer)

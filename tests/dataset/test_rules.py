@@ -1,0 +1,67 @@
+"""Label rules compared by repeatability: the rule that labels a near-fall alike wins."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadtrav.dataset.config import LabelConfig, RuleComparison, SamePatch
+from quadtrav.dataset.rules import Walked, compare_rules, rule_name
+
+from .test_labels import FLAT, HZ, brisk, trials
+
+TIME = LabelConfig(window_s=1.5, threshold_share=0.5, reference="time")
+DISTANCE = LabelConfig(window_s=1.5, threshold_share=0.5, reference="distance")
+
+
+def two_repeats_one_falls() -> dict[str, dict[str, Walked]]:
+    """Two repeats of one start on the same patch: one falls at 6 s, one walks on to 8 s.
+    The time rule labels the faller's last 1.5 s 0 against the walker's 1; the distance
+    rule only its last 0.7 s."""
+    rollouts = trials((brisk, 6.0, "fell"), (brisk, 8.0, "timeout"))
+    rollouts.group[:] = 0
+    return {"val": {"m": Walked(rollouts, "slopes")}}
+
+
+def compare(configured: LabelConfig, candidates: list[LabelConfig],
+            traversable_range=(0.0, 1.0)) -> dict:
+    cfg = RuleComparison(sets=["val"], traversable_range=list(traversable_range),
+                         candidates=candidates)
+    return compare_rules(configured, cfg, two_repeats_one_falls(), lambda rule: FLAT, HZ,
+                         SamePatch())
+
+
+def test_the_rule_with_fewer_disagreements_is_best():
+    result = compare(TIME, [TIME, DISTANCE])
+    by_name = {e["name"]: e for e in result["rules"]}
+    assert list(by_name) == [rule_name(TIME), rule_name(DISTANCE)]  # configured first, once
+    time_d = by_name[rule_name(TIME)]["sets"]["val"]["single"]
+    distance_d = by_name[rule_name(DISTANCE)]["sets"]["val"]["single"]
+    # pairs: the faller's samples from 1 s to 6 s against the walker's at the same times
+    assert time_d["pairs"] == distance_d["pairs"] == 101
+    assert time_d["d"] == pytest.approx(31 / 101, abs=1e-4)  # 4.5 .. 6.0 s
+    assert distance_d["d"] == pytest.approx(14 / 101, abs=1e-4)  # 5.35 .. 6.0 s
+    assert by_name[rule_name(DISTANCE)]["sets"]["val"]["families"]["slopes"] == distance_d
+    assert result["best"] == rule_name(DISTANCE) and not result["configured_is_best"]
+    assert by_name[rule_name(TIME)]["configured"] and not by_name[rule_name(DISTANCE)]["configured"]
+
+
+def test_a_rule_outside_the_class_balance_range_does_not_qualify():
+    shares = {e["name"]: e["sets"]["val"]["traversable_share"]
+              for e in compare(TIME, [DISTANCE])["rules"]}
+    assert shares[rule_name(DISTANCE)] > shares[rule_name(TIME)]
+    cut = (shares[rule_name(TIME)] + shares[rule_name(DISTANCE)]) / 2
+    result = compare(TIME, [DISTANCE], traversable_range=(0.0, cut))
+    assert [e["qualifies"] for e in result["rules"]] == [True, False]
+    assert result["best"] == rule_name(TIME) and result["configured_is_best"]
+    assert compare(TIME, [DISTANCE], traversable_range=(0.0, 0.1))["best"] is None
+
+
+def test_identical_repeats_give_zero_for_every_rule():
+    rollouts = trials((brisk, 6.0, "fell"), (brisk, 6.0, "fell"))
+    rollouts.group[:] = 0
+    cfg = RuleComparison(sets=["val"], candidates=[DISTANCE])
+    result = compare_rules(TIME, cfg, {"val": {"m": Walked(rollouts, "stairs")}},
+                           lambda rule: FLAT, HZ, SamePatch())
+    assert all(e["sets"]["val"]["single"]["d"] == 0.0 for e in result["rules"])
+    assert np.isfinite([e["sets"]["val"]["traversable_share"] for e in result["rules"]]).all()
