@@ -98,6 +98,34 @@ def test_bad_balance_is_named(project: Path):
     assert_one_line_error(result, "dataset.balance", "'none' or 'undersample'")
 
 
+def test_label_rules_are_compared_and_reported(project: Path):
+    """Every candidate rule, and dataset.label, scored on each compared set; the report
+    names the best qualifying rule and the figure is drawn."""
+    result = run_module("quadtrav.dataset", "dataset.rules.traversable_range=[0.0,1.0]",
+                        cwd=project)
+    assert result.returncode == 0, result.stderr
+    rules = json.loads((project / "reports/dataset.json").read_text())["label_rules"]
+    cfg = section(compose(), "dataset", DatasetConfig)
+    assert rules["sets"] == cfg.rules.sets and rules["decided_on"] == cfg.rules.sets[0]
+    assert [e["configured"] for e in rules["rules"]].count(True) == 1
+    assert len(rules["rules"]) == len({e["name"] for e in rules["rules"]}) >= 2
+    for entry in rules["rules"]:
+        assert set(entry["sets"]) == set(cfg.rules.sets) and entry["qualifies"]
+        assert entry["flat_advancement_m"] > 0
+    assert rules["best"] in {e["name"] for e in rules["rules"]}
+    assert "best qualifying rule" in result.stdout
+    assert (project / "reports/dataset/label_rules.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(("override", "key", "problem"), [
+    ("dataset.label.reference=sideways", "dataset.label.reference", "must be one of time"),
+    ("dataset.rules.sets=[train60,nope]", "dataset.rules.sets", "nope is not"),
+])
+def test_bad_label_rules_are_named(project: Path, override: str, key: str, problem: str):
+    result = run_module("quadtrav.dataset", override, cwd=project)
+    assert_one_line_error(result, key, problem)
+
+
 def test_missing_rollouts_are_named(project: Path):
     victim = next((project / "data/rollouts").glob("*.npz"))
     victim.unlink()
