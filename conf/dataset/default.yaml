@@ -15,8 +15,9 @@ label:
 # Candidate label rules, compared every run on the rollouts of `sets` (reports/dataset.json
 # "label_rules", figure reports/dataset/label_rules.png): each rule's pair disagreement d
 # among repeats on the same patch and its traversable share. The best is the lowest d on
-# the first set among the rules with a traversable share inside traversable_range on
-# every set; the report says whether it is dataset.label (it never switches by itself).
+# the first set among the rules with a traversable share inside traversable_range on that
+# set (the other sets are reported, never used to choose); the report says whether it is
+# dataset.label (it never switches by itself).
 rules:
   sets: [val, test]      # decided on val; test is reported, not used to choose
   traversable_range: [0.35, 0.70]

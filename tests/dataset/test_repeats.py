@@ -89,3 +89,20 @@ def test_halves_compare_majorities_of_independent_repeats():
     assert halves.pairs == 4 * SAMPLES
     assert halves.d == pytest.approx(0.5)
     assert single.d == pytest.approx(3 / 6)
+
+
+def test_patch_labels_keep_own_p_walks_and_the_majority():
+    """What the dataset stage and evaluate-heightmap store per labeled sample."""
+    from quadtrav.dataset.labels import Labels
+    from quadtrav.dataset.repeats import patch_labels
+
+    rollouts = walks([(0, 0), (0.02, 0), (0, -0.03)], [0, 0, 0])
+    own = outcomes(1, 1, 0)
+    rows = np.arange(len(own))
+    kept = patch_labels(rollouts, Labels(rows, np.zeros(len(rows)), own == 1), TOL)
+    np.testing.assert_array_equal(kept.own, own)
+    np.testing.assert_allclose(kept.p, 2 / 3, rtol=1e-6)
+    np.testing.assert_array_equal(kept.walks, 3)
+    np.testing.assert_array_equal(kept.label, 1)  # the third walk is outvoted
+    assert kept.label.dtype == np.int8 and kept.p.dtype == np.float32
+    np.testing.assert_array_equal(kept.outcome, own)

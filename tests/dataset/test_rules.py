@@ -65,3 +65,32 @@ def test_identical_repeats_give_zero_for_every_rule():
                            lambda rule: FLAT, HZ, SamePatch())
     assert all(e["sets"]["val"]["single"]["d"] == 0.0 for e in result["rules"])
     assert np.isfinite([e["sets"]["val"]["traversable_share"] for e in result["rules"]]).all()
+
+
+def test_only_the_deciding_set_chooses():
+    """A second set is reported (with in_range) but its class balance removes no rule."""
+    sets = {**two_repeats_one_falls(), "test": two_repeats_one_falls()["val"]}
+    shares = {e["name"]: e["sets"]["val"]["traversable_share"]
+              for e in compare(TIME, [DISTANCE])["rules"]}
+    cut = (shares[rule_name(TIME)] + shares[rule_name(DISTANCE)]) / 2
+    cfg = RuleComparison(sets=["val", "test"], traversable_range=[cut, 1.0],
+                         candidates=[DISTANCE])
+    result = compare_rules(TIME, cfg, sets, lambda rule: FLAT, HZ, SamePatch())
+    assert result["decided_on"] == "val" and result["best"] == rule_name(DISTANCE)
+    flags = [(e["qualifies"], e["sets"]["test"]["in_range"]) for e in result["rules"]]
+    assert flags == [(False, False), (True, True)]
+
+
+def test_without_repeats_there_is_no_best_rule_and_no_nan():
+    rollouts = trials((brisk, 6.0, "fell"), (brisk, 8.0, "timeout"))  # two starts
+    cfg = RuleComparison(sets=["val"], candidates=[DISTANCE])
+    result = compare_rules(TIME, cfg, {"val": {"m": Walked(rollouts, "hills")}},
+                           lambda rule: FLAT, HZ, SamePatch())
+    assert result["best"] is None and result["configured_is_best"] is False
+    single = result["rules"][0]["sets"]["val"]["single"]
+    assert single == {"d": None, "pairs": 0, "ceiling": None}
+
+
+def test_a_warmup_other_than_the_default_is_named():
+    assert "warm-up 2 s" in rule_name(LabelConfig(warmup_s=2.0))
+    assert "warm-up" not in rule_name(LabelConfig())

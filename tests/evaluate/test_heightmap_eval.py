@@ -81,7 +81,7 @@ def test_end_to_end_writes_every_output_deterministically(project, monkeypatch):
     report = json.loads((folder / "metrics.json").read_text())
     assert report["calibration_source"] == "reports/dataset.json"
     assert report["flat_advancement_m"] == CALIBRATION["flat_advancement_m"]
-    assert report["ci95_bootstrap"]["over"] == "trials"
+    assert report["ci95_bootstrap"]["over"] == "starts"
     assert set(report["classifiers"]) == {"geometric", "baseline"}
     patches = PatchSet.load(folder / "patches.npz")
     assert report["samples"] == len(patches) > 0

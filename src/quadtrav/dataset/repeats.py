@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadtrav.dataset.config import SamePatch
+from quadtrav.dataset.labels import Labels
 from quadtrav.rollouts.records import TerrainRollouts
 
 
@@ -50,10 +51,13 @@ class Disagreement:
         return self.disagree / self.pairs if self.pairs else float("nan")
 
     def report(self) -> dict:
-        """d, its pairs, and the accuracy ceiling it implies, [1 - d, 1 - d / 2]."""
+        """d, its pairs, and the accuracy ceiling it implies, [1 - d, 1 - d / 2] (d and
+        the ceiling are None where there is no pair)."""
+        if not self.pairs:
+            return {"d": None, "pairs": 0, "ceiling": None}
         d = self.d
         return {"d": round(d, 4), "pairs": self.pairs,
-                "ceiling": [round(1.0 - d, 4), round(1.0 - d / 2.0, 4)] if self.pairs else None}
+                "ceiling": [round(1.0 - d, 4), round(1.0 - d / 2.0, 4)]}
 
 
 def groups_of(rollouts: TerrainRollouts) -> Iterator[np.ndarray]:
@@ -101,14 +105,12 @@ def hard_label(p: np.ndarray, own: np.ndarray) -> np.ndarray:
     return np.where(p == 0.5, own == 1, p > 0.5)
 
 
-def disagreement(rollouts: TerrainRollouts, outcome: np.ndarray, tol: SamePatch,
-                 trials: np.ndarray | None = None) -> tuple[Disagreement, Disagreement | None]:
+def disagreement(rollouts: TerrainRollouts, outcome: np.ndarray,
+                 tol: SamePatch) -> tuple[Disagreement, Disagreement | None]:
     """Pair disagreement of single walks, and of half-group majorities (None where no group
-    has four repeats), over the groups (restricted to the terrain's ``trials`` if given)."""
+    has four repeats), over the groups."""
     single, halves, any_halves = Disagreement(), Disagreement(), False
     for group in groups_of(rollouts):
-        if trials is not None:
-            group = group[np.isin(group, trials)]
         for i, a in enumerate(group):
             for b in group[i + 1:]:
                 ia, ib = same_patch_rows(rollouts, outcome, a, b, tol)
@@ -125,3 +127,31 @@ def disagreement(rollouts: TerrainRollouts, outcome: np.ndarray, tol: SamePatch,
                 ia, ib = same_patch_rows(rollouts, outcome, a, b, tol)
                 halves += Disagreement(len(ia), int((majority[ia] != majority[ib]).sum()))
     return single, (halves if any_halves else None)
+
+
+@dataclass
+class PatchLabels:
+    """The labels of one terrain's labeled samples as the dataset keeps them."""
+
+    own: np.ndarray
+    """int8: each sample's own walk's outcome."""
+    p: np.ndarray
+    """float32: the success fraction over the walks on its patch."""
+    walks: np.ndarray
+    """int16: how many walks that is."""
+    label: np.ndarray
+    """int8: the hard label, :func:`hard_label` of ``p``."""
+    outcome: np.ndarray
+    """int8 per sample of the rollouts: the own outcome, -1 where not labeled."""
+
+
+def patch_labels(rollouts: TerrainRollouts, labels: Labels, tol: SamePatch) -> PatchLabels:
+    """Own outcome, success fraction, walks and hard label of every labeled sample
+    (``labels``, from :func:`quadtrav.dataset.labels.label_samples` on ``rollouts``)."""
+    outcome = np.full(rollouts.n_samples, -1, np.int8)
+    outcome[labels.rows] = labels.label
+    p, walks = success_fraction(rollouts, outcome, tol)
+    own = labels.label.astype(np.int8)
+    return PatchLabels(own=own, p=p[labels.rows].astype(np.float32),
+                       walks=walks[labels.rows].astype(np.int16),
+                       label=hard_label(p[labels.rows], own).astype(np.int8), outcome=outcome)

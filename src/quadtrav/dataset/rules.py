@@ -8,9 +8,14 @@ the comparison gives the pair disagreement d among repeats on the same patch
 have four or more repeats), per family, and the labels' traversable share.
 
 The best rule is the one with the lowest d (of majorities where measured, else of single
-walks) on the first compared set, among the rules whose traversable share lies in
-``traversable_range`` on every compared set. ``dataset.label`` stays the rule the dataset
-uses: the comparison reports whether it is the best, it never switches rules by itself.
+walks) on the first compared set (``decided_on``), among the rules whose traversable share
+lies in ``traversable_range`` on that set. The other sets are reported, never used to
+choose (each with ``in_range``, for information). ``dataset.label`` stays the rule the
+dataset uses: the comparison says whether it is the best, it never switches by itself.
+
+d is of single walks' own outcomes, on the samples that have a repeat on the same patch;
+the dataset's labels are majorities of the walks on a patch, less noisy than that, so the
+ceiling ``[1 - d, 1 - d / 2]`` is a conservative one for them.
 """
 
 from __future__ import annotations
@@ -35,8 +40,12 @@ class Walked:
 
 
 def rule_name(rule: LabelConfig) -> str:
-    """``distance, 1.5 s, 0.6 of flat``: a rule in brief."""
-    return f"{rule.reference}, {rule.window_s:g} s, {rule.threshold_share:g} of flat"
+    """``distance, 1.5 s, 0.6 of flat``: a rule in brief (its warm-up too where it is not
+    the default)."""
+    name = f"{rule.reference}, {rule.window_s:g} s, {rule.threshold_share:g} of flat"
+    if rule.warmup_s != LabelConfig().warmup_s:
+        name += f", warm-up {rule.warmup_s:g} s"
+    return name
 
 
 def score_rule(rule: LabelConfig, terrains: dict[str, Walked], flat_m: float,
@@ -67,29 +76,35 @@ def deciding_d(score: dict) -> float:
     return chosen["d"] if chosen["pairs"] else float("nan")
 
 
+def in_range(score: dict, low: float, high: float) -> bool:
+    """Whether a rule's traversable share on one set lies in [low, high]."""
+    share = score["traversable_share"]
+    return share is not None and low <= share <= high
+
+
 def compare_rules(configured: LabelConfig, cfg: RuleComparison,
                   sets: dict[str, dict[str, Walked]], flat_m: Callable[[LabelConfig], float],
                   record_hz: float, tol: SamePatch) -> dict:
-    """Score ``configured`` and every candidate on every set of ``sets`` (in order); name the
-    best qualifying rule and whether it is the configured one."""
+    """Score ``configured`` and every candidate on every set of ``sets`` (the first decides);
+    name the best qualifying rule and whether it is the configured one."""
     rules = [configured] + [rule for rule in cfg.candidates if rule != configured]
     rules = [rule for i, rule in enumerate(rules) if rule not in rules[:i]]
     low, high = cfg.traversable_range
+    deciding = next(iter(sets))
     entries = []
     for rule in rules:
         flat = flat_m(rule)
         scores = {name: score_rule(rule, terrains, flat, record_hz, tol)
                   for name, terrains in sets.items()}
-        qualifies = all(s["traversable_share"] is not None and low <= s["traversable_share"]
-                        <= high for s in scores.values())
+        for score in scores.values():
+            score["in_range"] = in_range(score, low, high)
         entries.append({"name": rule_name(rule), "rule": asdict(rule),
                         "configured": rule == configured, "flat_advancement_m": flat,
-                        "qualifies": qualifies, "sets": scores})
-    deciding = next(iter(sets))
+                        "qualifies": scores[deciding]["in_range"], "sets": scores})
     ranked = sorted((e for e in entries if e["qualifies"]
                      and not np.isnan(deciding_d(e["sets"][deciding]))),
                     key=lambda e: deciding_d(e["sets"][deciding]))
-    best = ranked[0]["name"] if ranked else None
     return {"sets": list(sets), "decided_on": deciding,
-            "traversable_range": [low, high], "rules": entries, "best": best,
-            "configured_is_best": best == rule_name(configured)}
+            "traversable_range": [low, high], "rules": entries,
+            "best": ranked[0]["name"] if ranked else None,
+            "configured_is_best": bool(ranked) and ranked[0]["configured"]}

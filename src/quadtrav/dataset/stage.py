@@ -34,7 +34,7 @@ from quadtrav.dataset.figure import examples_figure, repeatability_figure, rules
 from quadtrav.dataset.labels import REFERENCES, label_samples
 from quadtrav.dataset.patches import extract
 from quadtrav.dataset.records import PatchSet
-from quadtrav.dataset.repeats import Disagreement, disagreement, hard_label, success_fraction
+from quadtrav.dataset.repeats import Disagreement, disagreement, patch_labels
 from quadtrav.dataset.rules import Walked, compare_rules, deciding_d
 from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
@@ -59,17 +59,13 @@ def terrain_patches(name: str, heightmap_file: Path, rollout_dir: Path, cfg: Dat
         raise QuadtravError(rollout_dir / f"{name}{SUFFIX}",
                             f"holds rollouts of '{rollouts.meta.get('map')}', not '{name}'")
     labels = label_samples(rollouts, cfg.label, flat, record_hz)
-    outcome = np.full(rollouts.n_samples, -1, np.int8)
-    outcome[labels.rows] = labels.label
-    p, walks = success_fraction(rollouts, outcome, cfg.same_patch)
-    single, halves = disagreement(rollouts, outcome, cfg.same_patch)
+    kept = patch_labels(rollouts, labels, cfg.same_patch)
+    single, halves = disagreement(rollouts, kept.outcome, cfg.same_patch)
     pose = rollouts.pose[labels.rows].astype(np.float64)
     patches = extract(heightmap, pose[:, 0], pose[:, 1], pose[:, 5], cfg.patch)
-    own = labels.label.astype(np.int8)
     return {
         "patches": patches.astype(np.float16),
-        "label": hard_label(p[labels.rows], own).astype(np.int8), "own": own,
-        "p": p[labels.rows].astype(np.float32), "walks": walks[labels.rows].astype(np.int16),
+        "label": kept.label, "own": kept.own, "p": kept.p, "walks": kept.walks,
         "single": single, "halves": halves,
         "advancement": labels.advancement.astype(np.float32),
         "pose": pose[:, [0, 1, 5]].astype(np.float32),
@@ -253,6 +249,9 @@ def check_rules(cfg: DatasetConfig, params: Path) -> None:
 def rules_summary(comparison: dict) -> str:
     """The rule comparison in a few lines: each rule's d and balance on the deciding set."""
     deciding = comparison["decided_on"]
+    if not any(e["sets"][deciding]["single"]["pairs"] for e in comparison["rules"]):
+        return (f"dataset: label rules not compared: no two walks on the same patch in "
+                f"{deciding} (rollouts.repeats is 1?)")
     lines = [f"dataset: label rules on {deciding} (pair disagreement d, traversable share):"]
     for entry in comparison["rules"]:
         score = entry["sets"][deciding]

@@ -29,10 +29,13 @@ through the same steps as a test terrain in the pipeline, with the same code and
    ``--model``), ``data/models/<model>/best.ckpt``; the metrics of
    :func:`quadtrav.evaluate.stage.evaluate`, the evaluate stage's own function. Its
    interval is a bootstrap over terrains, which on one terrain has zero width; so
-   ``ci95`` here is a bootstrap over this terrain's TRIALS instead (same resamples, level
-   and seed): trials start from independent random poses, while the patches of one trial,
-   20 a second along one path, are strongly correlated (a bootstrap over patches would
-   give intervals far too narrow). With one labeled trial it has zero width too.
+   ``ci95`` here is a bootstrap over this terrain's STARTS instead (same resamples, level
+   and seed): each seeded start is independent of the others, while the patches of one
+   start's walks (its ``rollouts.repeats`` repeats, 20 samples a second along nearly one
+   path) are strongly correlated (a bootstrap over patches, or over the repeats of one
+   start, would give intervals far too narrow). With one labeled start it has zero width
+   too. The labels are the dataset stage's: the majority of the walks on each patch
+   (:func:`quadtrav.dataset.repeats.patch_labels`).
 4. the traversability map of each classifier at ``evaluate.maps`` headings and stride (in
    heightmap samples, as the maps stage uses it), and the maps figure with the labeled
    samples drawn as ground truth.
@@ -67,6 +70,7 @@ from quadtrav.dataset.config import DatasetConfig
 from quadtrav.dataset.labels import label_samples
 from quadtrav.dataset.patches import extract
 from quadtrav.dataset.records import PatchSet
+from quadtrav.dataset.repeats import patch_labels
 from quadtrav.dataset.stage import METRICS_FILE as DATASET_REPORT
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
@@ -268,7 +272,7 @@ def labeled_patches(terrain: Terrain, rollouts: TerrainRollouts, setup: Setup,
                     calib: dict[str, Any]) -> tuple[PatchSet, np.ndarray]:
     """The terrain's labeled patches as the dataset stage cuts and stores them, in their
     natural class balance (never undersampled: they are evaluated on), and each patch's
-    trial (for the bootstrap)."""
+    start, the group of its walk (for the bootstrap)."""
     cfg = setup.dataset
     labels = label_samples(rollouts, cfg.label, float(calib["flat_advancement_m"]),
                            setup.rollouts.record_hz)
@@ -277,31 +281,32 @@ def labeled_patches(terrain: Terrain, rollouts: TerrainRollouts, setup: Setup,
                                           "each ended (fell, left the map, timed out) before "
                                           "a full label window past the warm-up (map too "
                                           "small, or rollouts.duration_s too short?)")
+    kept = patch_labels(rollouts, labels, cfg.same_patch)
     pose = rollouts.pose[labels.rows].astype(np.float64)
     arrays = {
         "patches": extract(terrain.heightmap, pose[:, 0], pose[:, 1], pose[:, 5],
                            cfg.patch).astype(np.float16),
-        "label": labels.label.astype(np.int8),
+        "label": kept.label, "own": kept.own, "p": kept.p, "walks": kept.walks,
         "advancement": labels.advancement.astype(np.float32),
         "pose": pose[:, [0, 1, 5]].astype(np.float32),
     }
-    trial = rollouts.trial[labels.rows].astype(np.int64)
-    zeros = np.zeros(len(trial), np.int16)
+    start = np.asarray(rollouts.group)[rollouts.trial[labels.rows]].astype(np.int64)
+    zeros = np.zeros(len(start), np.int16)
     meta = {"set": SET_NAME, "terrains": [terrain.name],
             "families": [str(terrain.heightmap.meta.get("family", "imported"))],
             "patch": asdict(cfg.patch), "label": asdict(cfg.label), "balance": "none",
             "calibration": calib, "heightmap_file": str(terrain.file)}
-    return PatchSet(**arrays, terrain=zeros, family=zeros, meta=meta), trial
+    return PatchSet(**arrays, terrain=zeros, family=zeros, meta=meta), start
 
 
 def classifier_metrics(label: np.ndarray, prob: np.ndarray, patches: PatchSet,
-                       trial: np.ndarray, cfg: EvaluateConfig) -> dict[str, Any]:
-    """The evaluate stage's metrics, with ``ci95`` from a bootstrap over trials (see the
+                       start: np.ndarray, cfg: EvaluateConfig) -> dict[str, Any]:
+    """The evaluate stage's metrics, with ``ci95`` from a bootstrap over starts (see the
     module docstring: the stage's bootstrap over terrains has zero width on one). The
     stage's per-terrain figures are left out: on one terrain they are the headline ones."""
     row, _per_terrain = evaluate(label, prob, patches, cfg)
     boot = cfg.bootstrap
-    intervals = bootstrap_intervals(label, prob, trial, boot.resamples, boot.level, boot.seed,
+    intervals = bootstrap_intervals(label, prob, start, boot.resamples, boot.level, boot.seed,
                                     cfg.threshold)
     row["ci95"] = {key: {"low": _round(intervals[key][0]), "high": _round(intervals[key][1])}
                    for key in HEADLINE}
@@ -322,7 +327,7 @@ def evaluate_terrain(terrain: Terrain, classifiers: list[Any], setup: Setup,
 
     folder = out_dir / terrain.name
     rollouts = rollouts_of(terrain, setup, folder / "rollouts.npz", progress)
-    patches, trial = labeled_patches(terrain, rollouts, setup, calib)
+    patches, start = labeled_patches(terrain, rollouts, setup, calib)
     patches.save(folder / "patches.npz")
     say(progress, f"{terrain.name}: {rollouts.n_trials} trials, {len(patches)} labeled "
                   f"patches ({percent(patches.traversable_share)} traversable)")
@@ -332,7 +337,7 @@ def evaluate_terrain(terrain: Terrain, classifiers: list[Any], setup: Setup,
     maps = []
     for classifier in classifiers:
         prob = np.asarray(classifier.predict(patches.patches), np.float32)
-        row = classifier_metrics(label, prob, patches, trial, cfg)
+        row = classifier_metrics(label, prob, patches, start, cfg)
         results[classifier.name] = row
         counts = confusion(label, (prob >= cfg.threshold).astype(np.int64))
         save_png(confusion_figure(counts, f"{classifier.name} on {terrain.name}: accuracy "
@@ -354,7 +359,7 @@ def evaluate_terrain(terrain: Terrain, classifiers: list[Any], setup: Setup,
         "samples": len(patches), "traversable_share": _round(patches.traversable_share),
         "flat_advancement_m": float(calib["flat_advancement_m"]),
         "calibration_source": calib["source"], "threshold": cfg.threshold,
-        "ci95_bootstrap": {"over": "trials", "clusters": int(len(np.unique(trial))),
+        "ci95_bootstrap": {"over": "starts", "clusters": int(len(np.unique(start))),
                            "resamples": cfg.bootstrap.resamples,
                            "level": cfg.bootstrap.level, "seed": cfg.bootstrap.seed},
         "classifiers": results,
@@ -382,7 +387,8 @@ def evaluate_heightmaps(files: Sequence[Path], out_dir: Path = OUT_DIR,
 
 
 def summary_lines(reports: dict[str, dict[str, Any]], out_dir: Path) -> list[str]:
-    """One line per heightmap and classifier: accuracy (trial interval), FPR, AUC, samples."""
+    """One line per heightmap and classifier: accuracy (interval over starts), FPR, AUC,
+    samples."""
     def fmt(value: float | None) -> str:
         return "n/a" if value is None else f"{value:.4f}"
 
