@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 
 from quadtrav.atomic import write_json
 from quadtrav.cli import app
+from quadtrav.config import compose
 from quadtrav.dataset.records import PatchSet
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.geometric import GeometricClassifier
@@ -31,8 +32,10 @@ from tests.conftest import assert_one_line_error, run_module, tiny_params
 ROLLOUTS = {"trials_per_map": 8, "max_trials_per_map": 8, "simulated_s_per_map": 0.0, "repeats": 1,
             "duration_s": 4.0, "batch_size": 8}
 """Eight 4 s trials, one walk each: labeled samples of both classes on the map below."""
-CALIBRATION = {"flat_advancement_m": 0.6573, "flat_speed_mps": 0.4382,
-               "commanded_speed_mps": 0.45, "window_s": 1.5}
+WINDOW_S = float(compose().dataset.label.window_s)
+CALIBRATION = {"flat_advancement_m": round(0.4382 * WINDOW_S, 4), "flat_speed_mps": 0.4382,
+               "commanded_speed_mps": 0.45, "window_s": WINDOW_S}
+"""The dataset stage's calibration report, for the configured label window."""
 FAST = ["--set", "evaluate.maps.headings=4", "--model", "baseline", "--no-progress"]
 
 
@@ -158,7 +161,8 @@ def test_a_missing_classifier_names_the_stage_that_makes_it(project, monkeypatch
 def test_the_stored_calibration_is_used_only_where_it_applies(project):
     report = project / "reports" / "dataset.json"
     setup = load_setup(project / "params.yaml", [], None)
-    assert stored_calibration(report, setup, [])["flat_advancement_m"] == 0.6573
+    assert stored_calibration(report, setup, [])["flat_advancement_m"] == \
+        CALIBRATION["flat_advancement_m"]
     assert stored_calibration(report, setup, ["rollouts.trials_per_map=2"]) is not None
     for override in ("robot.gait.period=0.7", "rollouts.end.max_tilt_deg=45",
                      "dataset.label.window_s=1.5", "dataset.calibration.robots=2"):
