@@ -2,8 +2,8 @@
 #
 # Budget, for `dvc repro` of both models in well under 45 min on 2 CPU cores: every run sees
 # at most max_samples training patches, i.e. epochs = min(max_epochs, ceil(max_samples /
-# training patches)). 1.75M is 7 epochs of the default train60 (261,247 patches) and 34 of
-# train12 (52,093), the same number of updates for every dataset, so the architecture x dataset grid
+# training patches)). 1.75M is 8 epochs of the default train60 (241,604 patches) and 37 of
+# train12 (48,103), the same number of updates for every dataset, so the architecture x dataset grid
 # compares like with like (IDSIA's model saw ~750k samples). At the measured ~1,200
 # samples/s (improved) and ~5,000 (baseline) on 32 x 32 patches that is ~25 min for
 # improved on train60 and ~6 min for the baseline on train12, plus a validation pass per
