@@ -275,9 +275,12 @@ def run_endurance(robot: RobotConfig, rollouts: RolloutsConfig, robots: int,
     settle = int(round(YAW_SETTLE / robot.control_dt))
     attitude = np.degrees(np.abs(out["poses"][settle:, :, 3:5]))
     fell = [int(r) in (FELL, UNSTABLE) for r in out["end_reason"]]
+    left = [int(r) == END_REASONS.index("left_map") for r in out["end_reason"]]
+    walked = float(out["end_tick"].sum()) * robot.control_dt  # until each ended, or the end
     return {"robots": robots, "seconds_each": round(seconds, 1),
-            "robot_minutes": round(robots * seconds / 60.0, 1), "radius_m": ENDURANCE_RADIUS,
-            "fell": int(sum(fell)), "max_roll_deg": round(float(attitude[..., 0].max()), 2),
+            "robot_minutes": round(walked / 60.0, 1), "radius_m": ENDURANCE_RADIUS,
+            "fell": int(sum(fell)), "left_map": int(sum(left)),
+            "max_roll_deg": round(float(attitude[..., 0].max()), 2),
             "max_pitch_deg": round(float(attitude[..., 1].max()), 2)}
 
 
@@ -353,7 +356,8 @@ def print_table(report: dict) -> None:
     if "endurance" in report:
         e = report["endurance"]
         print(f"endurance: {e['robot_minutes']:g} robot-minutes on flat ground ({e['robots']} "
-              f"robots, circles of {e['radius_m']:g} m): {e['fell']} fell, largest roll "
+              f"robots, circles of {e['radius_m']:g} m; minutes actually walked): {e['fell']} "
+              f"fell, {e['left_map']} left the map, largest roll "
               f"{e['max_roll_deg']:.1f} deg, pitch {e['max_pitch_deg']:.1f} deg")
     print()
     print("distance (m) per seed: '+' passed, '-' not passed, 'F' fell")
