@@ -15,11 +15,11 @@ label:
 # Candidate label rules, compared every run on the rollouts of `sets` (reports/dataset.json
 # "label_rules", figure reports/dataset/label_rules.png): each rule's pair disagreement d
 # among repeats on the same patch and its traversable share. The best is the lowest d on
-# the first set among the rules with a traversable share inside traversable_range on that
-# set (the other sets are reported, never used to choose); the report says whether it is
-# dataset.label (it never switches by itself).
+# the first set among the rules whose traversable share is inside traversable_range on
+# every set (every set's class balance must stay in range; only the first set's d
+# decides); the report says whether it is dataset.label (it never switches by itself).
 rules:
-  sets: [val, test]      # decided on val; test is reported, not used to choose
+  sets: [val, test]      # d compared on val; the class balance checked on both
   traversable_range: [0.35, 0.70]
   candidates:
     - {window_s: 1.5, threshold_share: 0.5, reference: time}      # IDSIA's rule

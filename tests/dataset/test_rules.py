@@ -8,7 +8,7 @@ import pytest
 from quadtrav.dataset.config import LabelConfig, RuleComparison, SamePatch
 from quadtrav.dataset.rules import Walked, compare_rules, rule_name
 
-from .test_labels import FLAT, HZ, brisk, trials
+from .test_labels import FLAT, HZ, brisk, stopped, trials
 
 TIME = LabelConfig(window_s=1.5, threshold_share=0.5, reference="time")
 DISTANCE = LabelConfig(window_s=1.5, threshold_share=0.5, reference="distance")
@@ -67,18 +67,26 @@ def test_identical_repeats_give_zero_for_every_rule():
     assert np.isfinite([e["sets"]["val"]["traversable_share"] for e in result["rules"]]).all()
 
 
-def test_only_the_deciding_set_chooses():
-    """A second set is reported (with in_range) but its class balance removes no rule."""
-    sets = {**two_repeats_one_falls(), "test": two_repeats_one_falls()["val"]}
-    shares = {e["name"]: e["sets"]["val"]["traversable_share"]
-              for e in compare(TIME, [DISTANCE])["rules"]}
-    cut = (shares[rule_name(TIME)] + shares[rule_name(DISTANCE)]) / 2
-    cfg = RuleComparison(sets=["val", "test"], traversable_range=[cut, 1.0],
-                         candidates=[DISTANCE])
-    result = compare_rules(TIME, cfg, sets, lambda rule: FLAT, HZ, SamePatch())
-    assert result["decided_on"] == "val" and result["best"] == rule_name(DISTANCE)
-    flags = [(e["qualifies"], e["sets"]["test"]["in_range"]) for e in result["rules"]]
-    assert flags == [(False, False), (True, True)]
+def test_every_sets_balance_counts_but_only_the_first_sets_d():
+    """A second set where the robot stalls: every rule labels it 0% traversable. Out of the
+    class-balance range there, no rule qualifies; inside it, its d (0 for every rule)
+    decides nothing and the first set's d chooses."""
+    stalled = trials((stopped, 6.0, "timeout"), (stopped, 6.0, "timeout"))
+    stalled.group[:] = 0
+    sets = {**two_repeats_one_falls(), "test": {"m": Walked(stalled, "stairs")}}
+
+    def best(low: float) -> dict:
+        cfg = RuleComparison(sets=["val", "test"], traversable_range=[low, 1.0],
+                             candidates=[DISTANCE])
+        return compare_rules(TIME, cfg, sets, lambda rule: FLAT, HZ, SamePatch())
+
+    blocked = best(0.1)
+    assert blocked["best"] is None
+    assert [e["sets"]["test"]["in_range"] for e in blocked["rules"]] == [False, False]
+    assert all(e["sets"]["val"]["in_range"] for e in blocked["rules"])
+    open_range = best(0.0)
+    assert open_range["decided_on"] == "val" and open_range["best"] == rule_name(DISTANCE)
+    assert {e["sets"]["test"]["single"]["d"] for e in open_range["rules"]} == {0.0}
 
 
 def test_without_repeats_there_is_no_best_rule_and_no_nan():

@@ -58,11 +58,11 @@ class RuleComparison:
 
     sets: list[str] = field(default_factory=lambda: ["val"])
     """The sets the rules are compared on (each must be in ``dataset.sets``); the first one
-    alone decides which rule is best, the others are reported. Decide on ``val``, not
-    ``test``: the rule is chosen before anything is measured on the held-out set."""
+    decides which rule is best. Not ``test``: the rule is chosen before anything is measured
+    on the held-out set."""
     traversable_range: list[float] = field(default_factory=lambda: [0.35, 0.70])
-    """A rule qualifies when its labels' traversable share lies in this range on the first
-    set; the best is the qualifying rule with the lowest pair disagreement there."""
+    """A rule qualifies when its labels' traversable share lies in this range on every
+    compared set; the best is the qualifying rule with the lowest pair disagreement."""
     candidates: list[LabelConfig] = field(default_factory=list)
     """The rules compared; ``dataset.label`` is always compared too."""
 

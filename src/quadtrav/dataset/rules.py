@@ -9,9 +9,11 @@ have four or more repeats), per family, and the labels' traversable share.
 
 The best rule is the one with the lowest d (of majorities where measured, else of single
 walks) on the first compared set (``decided_on``), among the rules whose traversable share
-lies in ``traversable_range`` on that set. The other sets are reported, never used to
-choose (each with ``in_range``, for information). ``dataset.label`` stays the rule the
-dataset uses: the comparison says whether it is the best, it never switches by itself.
+lies in ``traversable_range`` on every compared set (each set's ``in_range``): the class
+balance of every set must stay in range (val and test by default), while d is compared on
+the first set alone, so no other set's repeatability or any accuracy takes part in the
+choice. ``dataset.label`` stays the rule the dataset uses: the comparison says whether it
+is the best, it never switches by itself.
 
 d is of single walks' own outcomes, on the samples that have a repeat on the same patch;
 the dataset's labels are majorities of the walks on a patch, less noisy than that, so the
@@ -100,7 +102,8 @@ def compare_rules(configured: LabelConfig, cfg: RuleComparison,
             score["in_range"] = in_range(score, low, high)
         entries.append({"name": rule_name(rule), "rule": asdict(rule),
                         "configured": rule == configured, "flat_advancement_m": flat,
-                        "qualifies": scores[deciding]["in_range"], "sets": scores})
+                        "qualifies": all(score["in_range"] for score in scores.values()),
+                        "sets": scores})
     ranked = sorted((e for e in entries if e["qualifies"]
                      and not np.isnan(deciding_d(e["sets"][deciding]))),
                     key=lambda e: deciding_d(e["sets"][deciding]))
