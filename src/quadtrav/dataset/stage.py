@@ -219,6 +219,9 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         for set_name, stats in report["sets"].items():
             mlflow.log_metrics({f"{set_name}.samples": stats["samples"],
                                 f"{set_name}.traversable_share": stats["traversable_share"]})
+            if stats["repeatability"]["single"]["d"] is not None:  # label repeatability
+                mlflow.log_metric(f"{set_name}.label_d", stats["repeatability"]["single"]["d"])
+        mlflow.log_artifact(str(figure_file.parent / "label_rules.png"), artifact_path="figures")
         mlflow.log_metric("wall_s", seconds)
         mlflow.log_artifact(str(metrics_file))
         mlflow.log_artifact(str(figure_file), artifact_path="figures")
