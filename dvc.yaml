@@ -112,6 +112,8 @@ stages:
           cache: false
       - reports/dataset/repeatability.png:
           cache: false
+      - reports/dataset/label_rules.png:
+          cache: false
   train:
     foreach: [baseline, improved]
     do:
