@@ -60,8 +60,15 @@ def advancement_on(walk: TerrainRollouts, label: LabelConfig,
     }
 
 
+def calibration_of(walk: TerrainRollouts, rollouts: RolloutsConfig,
+                   label: LabelConfig) -> dict[str, float]:
+    """The calibration record of a flat walk for one label window: :func:`advancement_on`
+    and the commanded speed."""
+    return {**advancement_on(walk, label, rollouts.record_hz),
+            "commanded_speed_mps": rollouts.speed_mps}
+
+
 def flat_advancement(robot: RobotConfig, rollouts: RolloutsConfig, label: LabelConfig,
                      cfg: CalibrationConfig) -> dict[str, float]:
     """Median flat-ground advancement in one window, and the numbers behind it."""
-    stats = advancement_on(flat_walk(robot, rollouts, cfg), label, rollouts.record_hz)
-    return {**stats, "commanded_speed_mps": rollouts.speed_mps}
+    return calibration_of(flat_walk(robot, rollouts, cfg), rollouts, label)
