@@ -28,7 +28,7 @@ from tqdm import tqdm
 from quadtrav import tracking
 from quadtrav.atomic import write_json
 from quadtrav.config import flatten, load_params, run_stage, section
-from quadtrav.dataset.calibrate import advancement_on, flat_walk
+from quadtrav.dataset.calibrate import advancement_on, calibration_of, flat_walk
 from quadtrav.dataset.config import DatasetConfig
 from quadtrav.dataset.figure import examples_figure, repeatability_figure, rules_figure
 from quadtrav.dataset.labels import REFERENCES, label_samples
@@ -70,6 +70,7 @@ def terrain_patches(name: str, heightmap_file: Path, rollout_dir: Path, cfg: Dat
         "advancement": labels.advancement.astype(np.float32),
         "pose": pose[:, [0, 1, 5]].astype(np.float32),
         "family": str(heightmap.meta.get("family", "unknown")),
+        "rollouts": rollouts,  # kept for the label-rule comparison (no second read)
     }
 
 
@@ -158,8 +159,7 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
 
     started = time.perf_counter()
     walk = flat_walk(robot, rollouts_cfg, cfg.calibration)
-    calibration = {**advancement_on(walk, cfg.label, rollouts_cfg.record_hz),
-                   "commanded_speed_mps": rollouts_cfg.speed_mps}
+    calibration = calibration_of(walk, rollouts_cfg, cfg.label)
     print(f"dataset: flat-ground advancement {calibration['flat_advancement_m']:.3f} m in "
           f"{cfg.label.window_s:g} s ({calibration['flat_speed_mps']:.3f} m/s commanded "
           f"{rollouts_cfg.speed_mps:g}); traversable from "
@@ -198,8 +198,8 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     report["repeatability"] = repeatability_report(sorted(set(held)), per_terrain)
     report["label_rules"] = compare_rules(
         cfg.label, cfg.rules,
-        {set_name: {name: Walked(TerrainRollouts.load(rollout_dir / f"{name}{SUFFIX}"),
-                                 per_terrain[name]["family"]) for name in members[set_name]}
+        {set_name: {name: Walked(per_terrain[name]["rollouts"], per_terrain[name]["family"])
+                    for name in members[set_name]}
          for set_name in cfg.rules.sets},
         lambda rule: advancement_on(walk, rule, rollouts_cfg.record_hz)["flat_advancement_m"],
         rollouts_cfg.record_hz, cfg.same_patch)
