@@ -151,19 +151,19 @@ def calc_cost(trajectory: list[tuple[float, float, float]], v: float, state: Sta
     change = (math.hypot(gx - ex, gy - ey) - now) / (cfg.v_max * cfg.horizon_s)
     progress = min(max(0.5 + 0.5 * change, 0.0), 1.0)
     speed = (cfg.v_max - v) / (cfg.v_max - cfg.v_min)
-    traversability, admissible = 0.0, True
+    traversability, risk, admissible = 0.0, 0.0, True
     if trav is not None:
         poses = trajectory[:end + 1]
         back = math.pi if v < 0 else 0.0
         prob = trav.lookup(np.array([p[0] for p in poses]), np.array([p[1] for p in poses]),
                            np.array([p[2] + back for p in poses]))
         values = [float(p) for p in prob]
-        reduced = min(values) if cfg.traversability_reduce == "min" else sum(values) / len(
-            values)
-        traversability = 1.0 - reduced
+        traversability = 1.0 - sum(values) / len(values)
+        risk = 1.0 - min(values)
         admissible = v == 0.0 or min(values) >= cfg.reject_below
     total = (cfg.heading_gain * heading + cfg.progress_gain * progress
-             + cfg.speed_gain * speed + cfg.traversability_gain * traversability)
+             + cfg.speed_gain * speed + cfg.traversability_gain * traversability
+             + cfg.risk_gain * risk)
     return total, admissible
 
 

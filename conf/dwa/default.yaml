@@ -31,12 +31,15 @@ w_samples: 20
 heading_gain: 0.2          # |bearing to goal - heading| / pi at the trajectory's end
 progress_gain: 1.0         # change in distance to goal over the trajectory, / (v_max horizon_s)
 speed_gain: 1.0            # (v_max - v) / (v_max - v_min): prefer fast
-traversability_gain: 1.0   # 1 - mean (or min) P(traversable) along the trajectory
-traversability_reduce: mean  # mean | min: how P along the trajectory becomes one number
+traversability_gain: 1.0   # 1 - mean P(traversable) along the trajectory: the paper's cost
+risk_gain: 0.0             # 1 - least P along it, its worst pose, so one bad cell is not
+                           # averaged away (0: the paper's plain traversability cost)
 
 # Hard reject: a trajectory that walks through any pose with P(traversable) below this is
 # inadmissible, like a lethal cell of a ROS costmap (turning on the spot is never rejected:
-# the robot already stands there). 0.5 is the map's own traversable/not boundary.
+# the robot already stands there). The navigate stage gives the planner calibrated P
+# (data/evaluation/calibration.json, fitted on val), so one threshold means the same
+# chance of success for every source.
 reject_below: 0.5
 
 goal_tolerance: 0.5  # m, the goal counts as reached within this distance: the robot stops

@@ -121,7 +121,7 @@ def test_default_config_is_valid_and_sized(cfg: DWAConfig):
     ("horizon_s", 0.25, "whole number"),
     ("v_samples", 1, "at least 2"),
     ("speed_gain", -1.0, "must not be negative"),
-    ("traversability_reduce", "max", "must be one of"),
+    ("risk_gain", -0.5, "must not be negative"),
     ("reject_below", 1.5, "probability"),
 ])
 def test_out_of_range_values_are_named(cfg: DWAConfig, key, value, problem):
@@ -142,9 +142,7 @@ def test_dynamic_window_intersects_limits_and_reach(cfg: DWAConfig):
     v_lo, v_hi, w_lo, w_hi = dynamic_window(cfg.v_max, cfg.w_max, cfg)
     assert (v_lo, v_hi) == pytest.approx((cfg.v_max - dv, cfg.v_max))
     assert (w_lo, w_hi) == pytest.approx((cfg.w_max - dw, cfg.w_max))
-    # far beyond the limits (a push): brake as hard as the accelerations allow
-    v_lo, v_hi, _, _ = dynamic_window(cfg.v_max + 1.0, 0.0, cfg)
-    assert v_lo == v_hi == pytest.approx(cfg.v_max + 1.0 - dv)
+
 
 
 def test_samples_cover_the_window_and_hold_zero(cfg: DWAConfig):
@@ -201,8 +199,9 @@ def test_vectorised_plan_chooses_what_the_plain_loop_does(cfg: DWAConfig):
     trav_map = bench.synthetic_map(seed=1)
     scenes = [((5.0, 5.0, 0.4, 0.3, 0.1), (9.0, 8.0)), ((2.0, 7.0, -2.0, 0.0, 0.0), (8.0, 2.0)),
               ((6.0, 3.0, 2.5, 0.45, -0.5), (5.5, 3.8))]  # the last ends early at the goal
-    reduce_min = dataclasses.replace(cfg, traversability_reduce="min", v_min=-0.1)
-    for scene_cfg in (cfg, reduce_min):
+    risky = dataclasses.replace(cfg, risk_gain=3.0, traversability_gain=0.0, v_min=-0.1)
+    plain = dataclasses.replace(cfg, risk_gain=0.0)  # the paper's cost
+    for scene_cfg in (cfg, risky, plain):
         for state, goal in scenes:
             for trav in (None, trav_map):
                 chosen = plan(state, goal, scene_cfg, trav)
@@ -278,7 +277,7 @@ def test_a_source_never_finite_leaves_only_turning_on_the_spot(cfg: DWAConfig, v
 
 def test_a_nan_total_is_never_the_cheapest():
     nan = math.nan
-    scores = Scores(*(np.zeros(4),) * 4, admissible=np.array([True, True, False, True]),
+    scores = Scores(*(np.zeros(4),) * 5, admissible=np.array([True, True, False, True]),
                     total=np.array([nan, 2.0, 1.0, 3.0]))
     assert _cheapest(scores) == 1
     scores.total[1:] = nan
@@ -359,3 +358,43 @@ def test_limits_hold_with_reversing_allowed(cfg: DWAConfig):
     run = drive((5.0, 5.0, 0.8), (2.0, 2.5), reversing, pit, seconds=30.0)
     assert_within_limits(run, reversing)
     assert_never_lethal(run, pit, reversing)
+
+
+# ---- the velocity limits always hold ----
+
+def test_window_from_a_velocity_outside_the_limits_stays_inside_them(cfg: DWAConfig):
+    # a measured trot velocity can be far outside the limits: v below v_min, w beyond w_max
+    v_lo, v_hi, w_lo, w_hi = dynamic_window(-0.4, 3.0, cfg)
+    assert v_lo == v_hi == cfg.v_min
+    assert w_lo == w_hi == cfg.w_max
+    v_lo, v_hi, _, _ = dynamic_window(1.5, 0.0, cfg)
+    assert v_lo == v_hi == cfg.v_max
+
+
+def test_planned_speed_is_never_below_v_min(cfg: DWAConfig):
+    rng = np.random.default_rng(3)
+    wall = grid_map(lambda x, y: (x > 4.4) & (x < 5.6))
+    for _ in range(60):
+        state = (float(rng.uniform(1, 9)), float(rng.uniform(1, 9)),
+                 float(rng.uniform(-np.pi, np.pi)), float(rng.uniform(-1.0, 1.0)),
+                 float(rng.uniform(-3.0, 3.0)))
+        for trav in (None, wall):
+            step = plan(state, (8.0, 7.0), cfg, trav)
+            assert cfg.v_min <= step.v <= cfg.v_max
+            assert -cfg.w_max <= step.w <= cfg.w_max
+
+
+def test_risk_term_avoids_one_bad_cell_the_mean_averages_away(cfg: DWAConfig):
+    # one narrow low-P strip straight ahead: its mean over a 30-pose arc is small, its
+    # minimum is not; above reject_below, so only the costs decide
+    strip = grid_map(lambda x, y: (x > 5.9) & (x < 6.1) & (np.abs(y - 5.0) < 0.6))
+    prob = strip.prob.copy()
+    prob[prob == 0.0] = 0.55
+    trav = TraversabilityMap(prob, strip.x, strip.y, strip.yaw, "synthetic")
+    state = (5.0, 5.0, 0.0, 0.3, 0.0)
+    plain = plan(state, (9.5, 5.0), dataclasses.replace(cfg, risk_gain=0.0), trav)
+    risky = plan(state, (9.5, 5.0), dataclasses.replace(cfg, risk_gain=3.0), trav)
+    # the plain cost drives on over the strip (its mean barely counts it); with the risk
+    # term the planner keeps its worst pose off it (here by slowing short of it)
+    assert plain.terms["risk"] > 0.3 and plain.terms["traversability"] < 0.1
+    assert risky.terms["risk"] < plain.terms["risk"]

@@ -19,9 +19,11 @@ One planning step (:func:`plan`):
      ``0.5 + 0.5 (d_end - d_now) / (v_max horizon_s)`` clipped to [0, 1] (0: as much
      closer as the fastest robot could get, 0.5: no closer, 1: that much farther);
    - **speed**: ``(v_max - v) / (v_max - v_min)``: prefer fast;
-   - **traversability**: ``1 - mean`` (or ``1 - min``, ``traversability_reduce``) of
-     P(traversable) at the trajectory's poses, looked up at the heading of travel (yaw, or
-     yaw + pi when reversing);
+   - **traversability**: ``1 - mean`` of P(traversable) at the trajectory's poses, looked
+     up at the heading of travel (yaw, or yaw + pi when reversing): the paper's cost;
+   - **risk**: ``1 - min`` of the same P: the trajectory's worst pose, so that one bad
+     cell is not averaged away by good ones (``risk_gain`` 0 gives the paper's plain
+     traversability cost);
 
    a trajectory that walks through any pose with P(traversable) < ``reject_below``, or
    with P not finite (a fault of the cost source: it counts as 0), is inadmissible, like
@@ -51,13 +53,15 @@ import numpy as np
 from quadtrav.navigate.dwa_config import DWAConfig
 
 State = tuple[float, float, float, float, float]
-"""(x, y, yaw, v, w): the current pose (m, m, rad) and velocity (m/s, rad/s)."""
+"""(x, y, yaw, v, w): the current pose (m, m, rad) and the velocity the dynamic window is
+reached from (m/s, rad/s): in closed loop the last command, not the measured velocity (a
+trot's yaw rate swings by more than the window's half-width within every stride)."""
 Goal = tuple[float, float]
 """(x, y), metres."""
 Window = tuple[float, float, float, float]
 """(v_lo, v_hi, w_lo, w_hi): the velocities one step may command, m/s and rad/s."""
 
-TERMS = ("heading", "progress", "speed", "traversability")
+TERMS = ("heading", "progress", "speed", "traversability", "risk")
 """The cost terms, each in [0, 1], weighted by ``<term>_gain``."""
 
 
@@ -80,6 +84,7 @@ class Scores:
     progress: np.ndarray
     speed: np.ndarray
     traversability: np.ndarray
+    risk: np.ndarray
     admissible: np.ndarray
     """(S,) bool: walks through no pose with P(traversable) < reject_below or not finite."""
     total: np.ndarray
@@ -114,9 +119,9 @@ def wrap(angle: np.ndarray | float) -> np.ndarray:
 
 def dynamic_window(v: float, w: float, cfg: DWAConfig) -> Window:
     """(v_lo, v_hi, w_lo, w_hi): the velocity limits intersected with what the acceleration
-    limits reach from (v, w) within one dt. Should the current velocity lie so far outside
-    the limits that the two do not meet, that axis's window is the one reachable value
-    nearest the limits."""
+    limits reach from (v, w) within one dt. The velocity limits always hold: should (v, w)
+    lie so far outside them that the two do not meet (a measured velocity can), that axis's
+    window is the limit nearest the reachable values."""
     return (*_window(v, cfg.v_min, cfg.v_max, cfg.a_max * cfg.dt),
             *_window(w, -cfg.w_max, cfg.w_max, cfg.alpha_max * cfg.dt))
 
@@ -124,7 +129,7 @@ def dynamic_window(v: float, w: float, cfg: DWAConfig) -> Window:
 def _window(value: float, low: float, high: float, reach: float) -> tuple[float, float]:
     lo, hi = max(low, value - reach), min(high, value + reach)
     if lo > hi:
-        lo = hi = min(max(min(max(value, low), high), value - reach), value + reach)
+        lo = hi = low if value < low else high
     return lo, hi
 
 
@@ -210,35 +215,34 @@ def score(X: np.ndarray, Y: np.ndarray, YAW: np.ndarray, V: np.ndarray, state: S
     progress = np.clip(0.5 + 0.5 * change, 0.0, 1.0)
     speed = (cfg.v_max - V) / (cfg.v_max - cfg.v_min)
     if trav is None:
-        traversability, admissible = np.zeros(samples), np.ones(samples, bool)
+        traversability, risk = np.zeros(samples), np.zeros(samples)
+        admissible = np.ones(samples, bool)
     else:
-        traversability, admissible = _traversability(X, Y, YAW, V, end, cfg, trav)
+        traversability, risk, admissible = _traversability(X, Y, YAW, V, end, cfg, trav)
     total = (cfg.heading_gain * heading + cfg.progress_gain * progress
-             + cfg.speed_gain * speed + cfg.traversability_gain * traversability)
-    return Scores(heading, progress, speed, traversability, admissible, total)
+             + cfg.speed_gain * speed + cfg.traversability_gain * traversability
+             + cfg.risk_gain * risk)
+    return Scores(heading, progress, speed, traversability, risk, admissible, total)
 
 
 def _traversability(X: np.ndarray, Y: np.ndarray, YAW: np.ndarray, V: np.ndarray,
                     end: np.ndarray, cfg: DWAConfig,
-                    trav: CostSource) -> tuple[np.ndarray, np.ndarray]:
-    """(S,) cost 1 - P(traversable) reduced over each trajectory's poses up to ``end``, and
-    (S,) admissible: walks through no such pose with P < reject_below or P not finite."""
+                    trav: CostSource) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(S,) 1 - the mean and (S,) 1 - the least P(traversable) over each trajectory's poses
+    up to ``end``, and (S,) admissible: walks through no such pose with P < reject_below
+    or P not finite."""
     travel = YAW if V.min() >= 0 else YAW + np.where(V < 0, np.pi, 0.0)[:, None]
     prob, blocked = _blocked(np.asarray(trav.lookup(X, Y, travel)), cfg.reject_below)
     if (end == X.shape[1] - 1).all():  # no trajectory ends early: score every pose
-        if cfg.traversability_reduce == "min":
-            reduced = prob.min(axis=1)
-        else:
-            reduced = prob.mean(axis=1, dtype=np.float64)
+        mean = prob.mean(axis=1, dtype=np.float64)
+        least = prob.min(axis=1)
         lethal = blocked.any(axis=1)
     else:
         scored = np.arange(X.shape[1]) <= end[:, None]
-        if cfg.traversability_reduce == "min":
-            reduced = np.where(scored, prob, np.inf).min(axis=1)
-        else:
-            reduced = np.where(scored, prob, 0.0).sum(axis=1, dtype=np.float64) / (end + 1)
+        mean = np.where(scored, prob, 0.0).sum(axis=1, dtype=np.float64) / (end + 1)
+        least = np.where(scored, prob, np.inf).min(axis=1)
         lethal = (blocked & scored).any(axis=1)
-    return 1.0 - reduced.astype(np.float64), ~(lethal & (V != 0))
+    return 1.0 - mean, 1.0 - least.astype(np.float64), ~(lethal & (V != 0))
 
 
 def _blocked(prob: np.ndarray, reject_below: float) -> tuple[np.ndarray, np.ndarray]:

@@ -16,9 +16,6 @@ from omegaconf import DictConfig
 from quadtrav.config import section
 from quadtrav.errors import QuadtravError
 
-REDUCTIONS = ("mean", "min")
-"""How P(traversable) along a trajectory becomes one number."""
-
 _STEP_TOLERANCE = 1e-6
 """horizon_s / dt may be off an integer by this much (decimal rounding of the YAML)."""
 
@@ -53,9 +50,9 @@ class DWAConfig:
     speed_gain: float
     """Weight of (v_max - v) / (v_max - v_min)."""
     traversability_gain: float
-    """Weight of 1 - P(traversable) reduced along the trajectory."""
-    traversability_reduce: str
-    """``mean`` or ``min``: the reduction of P(traversable) along a trajectory."""
+    """Weight of 1 - the mean P(traversable) along the trajectory (the paper's cost)."""
+    risk_gain: float
+    """Weight of 1 - the least P(traversable) along the trajectory (its worst pose)."""
     reject_below: float
     """A trajectory walking through a pose with P(traversable) below this is inadmissible."""
     goal_tolerance: float
@@ -97,13 +94,11 @@ def check(dwa: DWAConfig, where: str | Path = "params.yaml") -> None:
     for name in ("v_samples", "w_samples"):
         if getattr(dwa, name) < 2:
             raise bad(name, "must be at least 2 (the window's two edges)")
-    gains = ("heading_gain", "progress_gain", "speed_gain", "traversability_gain")
+    gains = ("heading_gain", "progress_gain", "speed_gain", "traversability_gain", "risk_gain")
     for name in gains:
         if getattr(dwa, name) < 0:
             raise bad(name, "must not be negative")
     if not any(getattr(dwa, name) > 0 for name in gains):
         raise bad("heading_gain", "at least one gain must be positive")
-    if dwa.traversability_reduce not in REDUCTIONS:
-        raise bad("traversability_reduce", f"must be one of {', '.join(REDUCTIONS)}")
     if not 0.0 <= dwa.reject_below <= 1.0:
         raise bad("reject_below", f"must be a probability in [0, 1], got {dwa.reject_below}")
