@@ -15,6 +15,7 @@ defaults:
   - optimizer@optimizers.sgd: sgd
   - ablation: default
   - evaluate: default
+  - calibration: default
   - dwa: default
   - navigate: default
   # The experiment workflow (`experiment` stage, `dvc exp run -S model=... -S optimizer=...`,
