@@ -302,6 +302,59 @@ stages:
           y: actual
       - reports/evaluation:
           cache: false
+  calibrate:
+    cmd: python -m quadtrav.evaluate.calibrate
+    deps:
+      - data/datasets
+      - data/models
+      - data/evaluation/geometric.json
+      - data/evaluation/predictions.npz
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
+      - src/quadtrav/heightmap.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/labels.py
+      - src/quadtrav/dataset/patches.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/evaluate/__init__.py
+      - src/quadtrav/evaluate/calibrate.py
+      - src/quadtrav/evaluate/calibration.py
+      - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/config.py
+      - src/quadtrav/evaluate/figures.py
+      - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/evaluate/map_figure.py
+      - src/quadtrav/evaluate/map_stage.py
+      - src/quadtrav/evaluate/maps.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/rollouts/__init__.py
+      - src/quadtrav/rollouts/records.py
+      - src/quadtrav/train/__init__.py
+      - src/quadtrav/train/checkpoint.py
+      - src/quadtrav/train/config.py
+      - src/quadtrav/train/model.py
+    params:
+      - calibration
+      - evaluate.test_set
+      - evaluate.models
+      - dataset.patch
+    outs:
+      - data/calibration
+    metrics:
+      - reports/calibration.json:
+          cache: false
+    plots:
+      - reports/calibration:
+          cache: false
   maps:
     cmd: python -m quadtrav.evaluate.map_stage
     deps:
@@ -407,6 +460,7 @@ stages:
     deps:
       - data/terrains
       - data/maps
+      - data/calibration
       - src/quadtrav/__init__.py
       - src/quadtrav/atomic.py
       - src/quadtrav/config.py
@@ -422,6 +476,7 @@ stages:
       - src/quadtrav/dataset/config.py
       - src/quadtrav/dataset/patches.py
       - src/quadtrav/evaluate/__init__.py
+      - src/quadtrav/evaluate/calibration.py
       - src/quadtrav/evaluate/classifiers.py
       - src/quadtrav/evaluate/geometric.py
       - src/quadtrav/evaluate/maps.py
@@ -448,6 +503,7 @@ stages:
       - reports/navigation.json:
           cache: false
     outs:
+      - data/navigation
       - reports/navigation.md:
           cache: false
     plots:

@@ -221,13 +221,14 @@ evaluate:
         5-5-5, Adadelta'}
     improved: {accuracy: 0.96, cell: improved-train60-adam, setup: '60 heightmaps,
         32-64-128, Adam'}
+calibration: {set: val, bins: 15}
 dwa: {v_min: 0.0, v_max: 0.45, w_max: 0.8, a_max: 0.5, alpha_max: 1.6, dt: 0.1, horizon_s: 3.0,
   v_samples: 20, w_samples: 20, heading_gain: 0.2, progress_gain: 1.0, speed_gain: 1.0,
-  traversability_gain: 1.0, traversability_reduce: mean, reject_below: 0.5, goal_tolerance: 0.5}
+  traversability_gain: 1.0, risk_gain: 0.0, reject_below: 0.5, goal_tolerance: 0.5}
 navigate:
   terrain_set: test
   sources: [none, geometric, baseline, improved]
-  episodes_per_terrain: 4
+  episodes_per_terrain: 8
   seed: 0
   timeout_s: 60.0
   stuck_window_s: 15.0

@@ -3,7 +3,7 @@
 # dwa.dt, with each cost source in turn. Units: SI (m, s, degrees where named _deg).
 terrain_set: test           # data/terrains/<terrain_set>/; the maps stage's maps of it
 sources: [none, geometric, baseline, improved]  # none: the goal alone; else data/maps/<source>/
-episodes_per_terrain: 4     # start-goal pairs per terrain, the same for every source
+episodes_per_terrain: 8     # start-goal pairs per terrain, the same for every source
 seed: 0                     # episode seed (combined with each terrain's own seed)
 timeout_s: 60.0             # an episode that has not reached the goal by then times out
 stuck_window_s: 15.0        # stuck: the distance to the goal has not dropped by

@@ -8,6 +8,7 @@ cores, far beyond a test's budget. The planner and closed loop treat every map a
 
 from __future__ import annotations
 
+import csv
 import json
 import shutil
 from pathlib import Path
@@ -17,6 +18,7 @@ import pytest
 import yaml
 from omegaconf import OmegaConf
 
+from quadtrav.atomic import write_json
 from quadtrav.config import compose, params_text
 from quadtrav.dataset.config import PatchConfig
 from quadtrav.errors import QuadtravError
@@ -99,6 +101,9 @@ def tiny_nav_project(root: Path) -> Path:
     coords = 0.5 * np.arange(13)
     trav = TraversabilityMap(np.ones((4, 13, 13)), coords, coords, headings_of(4), "geometric")
     trav.save(root / "data/maps/geometric/test-000-flat.npz")
+    identity = {"scores": [0.0, 1.0], "probabilities": [0.0, 1.0]}
+    write_json(root / "data/calibration/calibration.json",
+               {"set": "val", "classifiers": {"geometric": identity}})
     return root
 
 
@@ -117,6 +122,20 @@ def test_stage_writes_metrics_per_source(tmp_path: Path):
     assert "| geometric |" in (root / "reports/navigation.md").read_text()
     assert (root / "reports/navigation/test-000-flat.png").is_file()
     assert "| none |" in result.stdout
+    rows = list(csv.DictReader((root / "data/navigation/episodes.csv").open()))
+    assert [(r["source"], r["terrain"], r["episode"]) for r in rows] == [
+        ("none", "test-000-flat", "0"), ("geometric", "test-000-flat", "0")]
+    assert rows[0]["start_x"] == rows[1]["start_x"] and rows[0]["goal_y"] == rows[1]["goal_y"]
+    (pair,) = summary["comparisons"]
+    assert (pair["first"], pair["second"], pair["episodes"]) == ("geometric", "none", 1)
+    assert "McNemar" in (root / "reports/navigation.md").read_text()
+
+
+def test_missing_calibration_is_one_clear_error(tmp_path: Path):
+    root = tiny_nav_project(tmp_path)
+    (root / "data/calibration/calibration.json").unlink()
+    result = run_module("quadtrav.navigate", cwd=root)
+    assert_one_line_error(result, "data/calibration/calibration.json", "dvc repro calibrate")
 
 
 def test_missing_map_is_one_clear_error(tmp_path: Path):
@@ -136,3 +155,60 @@ def test_unknown_key_is_named(tmp_path: Path):
     with pytest.raises(QuadtravError, match=r"navigate\.episodez"):
         run(root / "params.yaml", terrains_dir=root / "data/terrains",
             maps_dir=root / "data/maps")
+
+
+def test_guide_moves_a_blocked_goal_to_the_nearest_passable_cell():
+    coords = 0.25 * np.arange(33)
+    gx, gy = np.meshgrid(coords, coords)
+    free = np.where(np.hypot(gx - 6.0, gy - 6.0) < 0.6, 0.0, 1.0)  # the goal sits in a pit
+    trav = TraversabilityMap(np.broadcast_to(free, (4, 33, 33)), coords, coords,
+                             headings_of(4))
+    guide = Guide(trav, (6.0, 6.0), 0.5, 1.5)
+    assert guide.stats.goal_snapped
+    ny, nx = guide.shape
+    cell = guide.goal_cell
+    snapped = (coords[cell % nx], coords[cell // nx])
+    assert free[cell // nx, cell % nx] == 1.0
+    assert np.hypot(snapped[0] - 6.0, snapped[1] - 6.0) < 0.9  # the pit's rim, not far off
+    x, y = guide.waypoint(1.0, 1.0)
+    assert np.isfinite(guide.cost[guide._cell(x, y)])  # a path exists: no fallback
+    assert guide.stats.fallback_periods == 0
+
+
+def test_guide_follows_the_nearest_cell_with_a_path_from_a_blocked_one():
+    coords = 0.25 * np.arange(33)
+    gx, gy = np.meshgrid(coords, coords)
+    free = np.where(np.hypot(gx - 2.0, gy - 2.0) < 0.5, 0.0, 1.0)  # the robot stands in a pit
+    trav = TraversabilityMap(np.broadcast_to(free, (4, 33, 33)), coords, coords,
+                             headings_of(4))
+    guide = Guide(trav, (7.0, 7.0), 0.5, 1.5)
+    x, y = guide.waypoint(2.0, 2.0)
+    assert guide.stats.snapped_periods == 1 and guide.stats.fallback_periods == 0
+    assert (x, y) != (7.0, 7.0) and x > 2.0 and y > 2.0  # along the path, toward the goal
+
+
+def test_closed_loop_windows_start_from_the_last_command(monkeypatch):
+    """The planner is asked from the command it gave, never the trot's noisy measured
+    velocity (which on flat ground swings by more than the window's half-width)."""
+    import quadtrav.navigate.closed_loop as closed_loop
+
+    asked, given = [], []
+    real_plan = closed_loop.plan
+
+    def recording_plan(state, target, dwa, trav):
+        asked.append(state[3:])
+        step = real_plan(state, target, dwa, trav)
+        given.append((step.v, step.w))
+        return step
+
+    monkeypatch.setattr(closed_loop, "plan", recording_plan)
+    cfg = compose()
+    n = int(round(6.0 / RES)) + 1
+    heightmap = Heightmap(np.zeros((n, n)), RES, {"name": "flat", "seed": 1})
+    episode = Episode(start=(1.5, 3.0, 0.0), goal=(4.5, 3.0), straight_m=3.0, geodesic_m=3.0,
+                      crosses=False)
+    navigate_terrain(heightmap, RobotConfig.from_dict(OmegaConf.to_object(cfg.robot)),
+                     dwa_config(cfg), Limits(3.0, 15.0, 0.25), [episode], [None])
+    assert len(asked) > 10
+    assert asked[0] == (0.0, 0.0)  # standing still at the start
+    assert asked[1:] == given[:-1]

@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 from quadtrav.errors import QuadtravError
 from quadtrav.heightmap import Heightmap
 from quadtrav.navigate.config import EpisodeConfig, NavigateConfig, check, navigate_config
-from quadtrav.navigate.episodes import occupancy, sample_episodes
+from quadtrav.navigate.episodes import DistanceToGo, occupancy, sample_episodes
 from tests.conftest import ROOT
 
 RES = 0.05
@@ -98,3 +98,18 @@ def test_geodesic_of_a_clear_line_is_nearly_straight(nav: NavigateConfig):
 def test_episode_config_schema_is_complete():
     fields = {f.name for f in dataclasses.fields(EpisodeConfig)}
     assert fields == set(OmegaConf.load(ROOT / "conf/navigate/default.yaml").episodes)
+
+
+def test_distance_to_go_follows_the_way_round_the_wall(nav: NavigateConfig):
+    grid = occupancy(walled(), nav.episodes)
+    to_go = DistanceToGo(grid, (6.0, 3.0))
+    # beside the wall's far end from the goal: the way round is longer than the line
+    behind = to_go(2.0, 3.0)
+    assert behind > np.hypot(4.0, 0.0) + 1.0
+    # walking up along the wall toward its open end is progress though the line grows
+    along = to_go(2.0, 6.5)  # farther from the goal in a straight line (5.3 m against 4)
+    assert along < behind
+    assert to_go(6.0, 3.0) == pytest.approx(0.0, abs=1e-9)
+    # off the free cells (on the wall): the nearest connected cell plus the offset
+    on_wall = to_go(4.0, 3.0)
+    assert np.isfinite(on_wall) and on_wall > 0

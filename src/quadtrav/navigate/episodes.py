@@ -71,6 +71,15 @@ class Occupancy:
     def geodesic(self, start: tuple[float, float], goals: np.ndarray) -> np.ndarray:
         """(G,) shortest free-cell path lengths (m) from ``start`` to each of ``goals``
         (G, 2), 16-connected; inf where not connected."""
+        distances = self.distances_from(start).ravel()
+        nx = self.free.shape[1]
+        targets = [iy * nx + ix for iy, ix in (self.cell_of(float(gx), float(gy))
+                                                for gx, gy in goals)]
+        return distances[targets]
+
+    def distances_from(self, point: tuple[float, float]) -> np.ndarray:
+        """(ny, nx) the shortest free-cell path length (m) between ``point``'s cell and
+        every cell, 16-connected (the graph is symmetric); inf where not connected."""
         ny, nx = self.free.shape
         index = np.arange(ny * nx).reshape(ny, nx)
         rows, cols, weights = [], [], []
@@ -85,10 +94,34 @@ class Occupancy:
         graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows),
                                                       np.concatenate(cols))),
                            shape=(ny * nx, ny * nx)).tocsr()
-        source = index[self.cell_of(*start)]
-        distances = dijkstra(graph, indices=source)
-        targets = [index[self.cell_of(float(gx), float(gy))] for gx, gy in goals]
-        return distances[targets]
+        return dijkstra(graph, indices=index[self.cell_of(*point)]).reshape(ny, nx)
+
+
+class DistanceToGo:
+    """The distance still to walk to a goal from any point: the geodesic over the free
+    grid from the nearest cell connected to the goal, plus the straight line to that cell
+    (so a robot off the free cells, where a classifier let it go, still has a distance;
+    the straight line to the goal where no cell connects)."""
+
+    def __init__(self, grid: Occupancy, goal: tuple[float, float]):
+        self.grid = grid
+        self.goal = (float(goal[0]), float(goal[1]))
+        field = grid.distances_from(self.goal)
+        connected = np.isfinite(field)
+        self.field = field
+        if connected.any():
+            self.nearest = ndimage.distance_transform_edt(
+                ~connected, return_distances=False, return_indices=True)
+        else:
+            self.nearest = None
+
+    def __call__(self, x: float, y: float) -> float:
+        if self.nearest is None:
+            return float(np.hypot(self.goal[0] - x, self.goal[1] - y))
+        iy, ix = self.grid.cell_of(x, y)
+        ny_, nx_ = self.nearest[0][iy, ix], self.nearest[1][iy, ix]
+        offset = np.hypot(nx_ * self.grid.cell_m - x, ny_ * self.grid.cell_m - y)
+        return float(self.field[ny_, nx_] + offset)
 
 
 def _shifted_and(a: np.ndarray, b: np.ndarray, dy: int, dx: int) -> np.ndarray:

@@ -6,16 +6,23 @@ For every terrain of ``data/terrains/<navigate.terrain_set>/``, seeded start-goa
 drawn from its geometry alone (:mod:`quadtrav.navigate.episodes`, the same pairs for every
 source), walked by the MuJoCo quadruped following the DWA planner
 (:mod:`quadtrav.navigate.closed_loop`) once per cost source: ``none`` (the goal alone) or
-the ``maps`` stage's ``data/maps/<source>/<terrain>.npz``, loaded once per terrain. All of
-a terrain's episodes of all sources run in one robot batch; terrains run in parallel.
+the ``maps`` stage's ``data/maps/<source>/<terrain>.npz``, loaded once per terrain, its P
+calibrated by the ``calibrate`` stage's ``data/calibration/calibration.json`` (fitted on
+val), so ``dwa.reject_below`` and the costs mean the same for every source. All of a
+terrain's episodes of all sources run in one robot batch; terrains run in parallel.
 
-Writes ``reports/navigation.json`` (DVC metrics, per source: episodes, success rate, falls,
-stuck, timeouts, left_map, mean time to goal and path / straight-line ratio over the
-successes, SPL), ``reports/navigation.md`` (the table) and ``reports/navigation/<terrain>.png``
-(each source's paths over the heightmap). SPL (Anderson et al. 2018) is the mean over
-episodes of ``success x shortest / max(path, shortest)`` with ``shortest`` the geodesic
-over the geometric free grid of :mod:`~quadtrav.navigate.episodes` (never shorter than the
-straight line).
+Writes ``data/navigation/episodes.csv`` (one row per episode and source: terrain, episode,
+start, goal, outcome, time, path length, straight and geodesic distance, SPL and the
+guide's improvisations), ``reports/navigation.json`` (DVC metrics, per source: episodes,
+success rate with its Wilson interval, falls, stuck, timeouts, left_map, mean time to goal
+and path / straight-line ratio over the successes, SPL, guide fallbacks; and the paired
+comparisons of :mod:`quadtrav.navigate.statistics`: every source against goal-only, the
+improved CNN against the baseline), ``reports/navigation.md`` (the tables) and
+``reports/navigation/<terrain>.png`` (per source, its calibrated P map, and each episode's
+start, goal and path ending in a mark for its outcome). SPL (Anderson et al. 2018) is the
+mean over episodes of ``success x shortest / max(path, shortest)`` with ``shortest`` the
+geodesic over the geometric free grid of :mod:`~quadtrav.navigate.episodes` (never
+shorter than the straight line).
 """
 
 from __future__ import annotations
@@ -29,26 +36,35 @@ import numpy as np
 from tqdm import tqdm
 
 from quadtrav import tracking
-from quadtrav.atomic import write_json, write_text
+from quadtrav.atomic import write_csv, write_json, write_text
 from quadtrav.config import flatten, load_params, run_stage, section
 from quadtrav.errors import QuadtravError
+from quadtrav.evaluate.calibration import CALIBRATION_FILE, Calibration, load_calibrations
 from quadtrav.evaluate.maps import TraversabilityMap
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.navigate.closed_loop import OUTCOMES, Limits, navigate_terrain
 from quadtrav.navigate.config import NONE, NavigateConfig, navigate_config
 from quadtrav.navigate.dwa_config import DWAConfig, dwa_config
-from quadtrav.navigate.episodes import sample_episodes
+from quadtrav.navigate.episodes import occupancy, sample_episodes
+from quadtrav.navigate.statistics import compare, pairs_to_compare, source_metrics, spl
 from quadtrav.parallel import worker_pool
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
 
 TERRAINS_DIR = Path("data/terrains")
 MAPS_DIR = Path("data/maps")
+EPISODES_FILE = Path("data/navigation/episodes.csv")
 SUMMARY_FILE = Path("reports/navigation.json")
 TABLE_FILE = Path("reports/navigation.md")
 FIGURES_DIR = Path("reports/navigation")
 LOOKAHEAD_M = 1.5
 """The global guide's lookahead (closed_loop.Guide)."""
+BOOTSTRAP_RESAMPLES = 2000
+"""Terrain resamples of the paired SPL bootstrap."""
+CSV_COLUMNS = ("source", "terrain", "episode", "start_x", "start_y", "start_yaw", "goal_x",
+               "goal_y", "outcome", "time_s", "path_m", "straight_m", "geodesic_m", "spl",
+               "final_distance_m", "goal_snapped", "snapped_periods", "fallback_periods")
+"""The columns of ``episodes.csv``."""
 
 
 def map_files(sources: list[str], heightmap_files: list[Path],
@@ -68,29 +84,49 @@ def map_files(sources: list[str], heightmap_files: list[Path],
     return files
 
 
+def calibrated(trav: TraversabilityMap, calibration: Calibration) -> TraversabilityMap:
+    """The map with its P replaced by the calibrated P."""
+    return TraversabilityMap(calibration.apply(trav.prob), trav.x, trav.y, trav.yaw,
+                             trav.classifier, {**trav.meta, "calibrated": True})
+
+
 def _terrain(job: tuple) -> dict[str, Any]:
     """Worker: every episode of every source on one terrain."""
-    heightmap_file, sources, maps, nav_dict, dwa_dict, robot_dict, end_dict = job
+    heightmap_file, sources, maps, calibrations, nav_dict, dwa_dict, robot_dict, end_dict = job
     nav = section_of(NavigateConfig, nav_dict)
     dwa = section_of(DWAConfig, dwa_dict)
     robot = RobotConfig.from_dict(robot_dict)
     end_cfg = section_of(RolloutsConfig, {"end": end_dict})
     heightmap = Heightmap.load(heightmap_file)
+    grid = occupancy(heightmap, nav.episodes)
     episodes = sample_episodes(heightmap, nav.episodes, nav.episodes_per_terrain, nav.seed,
-                               int(heightmap.meta.get("seed", 0)))
-    loaded = {source: (None if source == NONE else TraversabilityMap.load(maps[source]))
+                               int(heightmap.meta.get("seed", 0)), grid=grid)
+    loaded = {source: (None if source == NONE else
+                       calibrated(TraversabilityMap.load(maps[source]),
+                                  Calibration.from_dict(calibrations[source])))
               for source in sources}
-    runs = [(source, e) for source in sources for e in episodes]
+    runs = [(source, index, e) for source in sources for index, e in enumerate(episodes)]
     limits = Limits(nav.timeout_s, nav.stuck_window_s, nav.stuck_progress_m)
-    outcomes = navigate_terrain(heightmap, robot, dwa, limits, [e for _, e in runs],
-                                [loaded[s] for s, _ in runs], end_cfg, LOOKAHEAD_M)
+    outcomes = navigate_terrain(heightmap, robot, dwa, limits, [e for *_, e in runs],
+                                [loaded[s] for s, *_ in runs], end_cfg, LOOKAHEAD_M,
+                                grid=grid)
     records = []
-    for (source, episode), out in zip(runs, outcomes, strict=True):
-        records.append({"source": source, **episode.to_dict(), "outcome": out.outcome,
-                        "time_s": round(out.time_s, 3), "path_m": round(out.path_m, 4),
-                        "final_distance_m": round(out.final_distance_m, 4),
-                        "trajectory": out.trajectory.round(3).tolist()})
-    return {"terrain": heightmap_file.stem, "file": str(heightmap_file), "episodes": records}
+    for (source, index, episode), out in zip(runs, outcomes, strict=True):
+        guide = out.guide
+        record = {"source": source, "terrain": heightmap_file.stem, "episode": index,
+                  **episode.to_dict(), "outcome": out.outcome,
+                  "time_s": round(out.time_s, 3), "path_m": round(out.path_m, 4),
+                  "final_distance_m": round(out.final_distance_m, 4),
+                  "goal_snapped": bool(guide and guide.goal_snapped),
+                  "snapped_periods": guide.snapped_periods if guide else 0,
+                  "fallback_periods": guide.fallback_periods if guide else 0,
+                  "trajectory": out.trajectory.round(3).tolist()}
+        record["spl"] = round(spl(record), 4)
+        records.append(record)
+    return {"terrain": heightmap_file.stem, "file": str(heightmap_file), "episodes": records,
+            "maps": {s: m.prob.mean(axis=0) for s, m in loaded.items() if m is not None},
+            "extent": {s: (float(m.x[0]), float(m.x[-1]), float(m.y[0]), float(m.y[-1]))
+                       for s, m in loaded.items() if m is not None}}
 
 
 def section_of(schema: type, values: dict) -> Any:
@@ -99,43 +135,31 @@ def section_of(schema: type, values: dict) -> Any:
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), values))
 
 
-def metrics(records: list[dict]) -> dict[str, float]:
-    """One source's metrics over its episode records."""
-    n = len(records)
-    counts = {reason: sum(r["outcome"] == reason for r in records) for reason in OUTCOMES}
-    wins = [r for r in records if r["outcome"] == "success"]
-    spl = [(r["outcome"] == "success") * r["geodesic_m"] / max(r["path_m"], r["geodesic_m"])
-           for r in records]
-    low, high = _wilson(counts["success"], n)
-    return {
-        "episodes": n,
-        "success_rate": round(counts["success"] / n, 4) if n else 0.0,
-        "success_ci95_low": low, "success_ci95_high": high,
-        "falls": counts["fell"], "stuck": counts["stuck"], "timeouts": counts["timeout"],
-        "left_map": counts["left_map"], "unstable": counts["unstable"],
-        "time_to_goal_s": round(float(np.mean([r["time_s"] for r in wins])), 2) if wins
-        else None,
-        "path_ratio": round(float(np.mean([r["path_m"] / r["straight_m"] for r in wins])), 3)
-        if wins else None,
-        "spl": round(float(np.mean(spl)), 4) if n else 0.0,
-    }
+def metrics(records: list[dict]) -> dict[str, float | int | None]:
+    """One source's metrics over its episode records, with how often its guide
+    improvised (goals moved off a blocked cell, episodes with any fallback)."""
+    return {**source_metrics(records, OUTCOMES),
+            "goals_snapped": sum(r["goal_snapped"] for r in records),
+            "episodes_snapped": sum(r["snapped_periods"] > 0 for r in records),
+            "episodes_fallback": sum(r["fallback_periods"] > 0 for r in records)}
 
 
-def _wilson(successes: int, n: int) -> tuple[float | None, float | None]:
-    """The 95% Wilson score interval of a success rate (None without episodes)."""
-    if not n:
-        return None, None
-    from scipy.stats import binomtest
+def csv_rows(records: list[dict]) -> list[list[Any]]:
+    """The rows of ``episodes.csv``, in :data:`CSV_COLUMNS` order."""
+    rows = []
+    for r in records:
+        flat = {**r, "start_x": r["start"][0], "start_y": r["start"][1],
+                "start_yaw": r["start"][2], "goal_x": r["goal"][0], "goal_y": r["goal"][1]}
+        rows.append([flat[c] for c in CSV_COLUMNS])
+    return rows
 
-    interval = binomtest(successes, n).proportion_ci(0.95, method="wilson")
-    return round(float(interval.low), 4), round(float(interval.high), 4)
+
+def _cell(value: Any) -> str:
+    return "–" if value is None else f"{value:g}" if isinstance(value, float) else str(value)
 
 
 def table(summary: dict) -> str:
     """The markdown table of the per-source metrics."""
-    def cell(value: Any) -> str:
-        return "–" if value is None else f"{value:g}" if isinstance(value, float) else str(value)
-
     def success(stats: dict) -> str:
         if stats["success_ci95_low"] is None:
             return "–"
@@ -143,12 +167,30 @@ def table(summary: dict) -> str:
                 f"{100 * stats['success_ci95_high']:.0f}]")
 
     head = ["source", "episodes", "success [95% CI]", "SPL", "falls", "stuck", "timeouts",
-            "left map", "time to goal (s)", "path / straight"]
-    keys = ["spl", "falls", "stuck", "timeouts", "left_map", "time_to_goal_s", "path_ratio"]
+            "left map", "time to goal (s)", "path / straight", "goals moved",
+            "guide fallbacks"]
+    keys = ["spl", "falls", "stuck", "timeouts", "left_map", "time_to_goal_s", "path_ratio",
+            "goals_snapped", "episodes_fallback"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for source, stats in summary["sources"].items():
         lines.append("| " + " | ".join([source, str(stats["episodes"]), success(stats),
-                                        *(cell(stats[k]) for k in keys)]) + " |")
+                                        *(_cell(stats[k]) for k in keys)]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def comparison_table(comparisons: list[dict]) -> str:
+    """The markdown table of the paired comparisons."""
+    head = ["comparison", "episodes", "success", "only first / only second",
+            "McNemar p", "SPL difference [95% CI]", "bootstrap p"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for c in comparisons:
+        ok, path = c["success"], c["spl"]
+        lines.append("| " + " | ".join([
+            f"{c['first']} vs {c['second']}", str(c["episodes"]),
+            f"{100 * ok['first']:.0f}% vs {100 * ok['second']:.0f}%",
+            f"{ok['only_first']} / {ok['only_second']}", f"{ok['p']:.3g}",
+            f"{path['mean']:+.3f} [{path['ci95_low']:+.3f}, {path['ci95_high']:+.3f}]",
+            f"{path['p']:.3g}"]) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -157,49 +199,80 @@ def report_text(summary: dict) -> str:
         "# Closed-loop navigation\n\n"
         f"{summary['episodes_per_source']} episodes per cost source on "
         f"{summary['terrains']} terrains of the `{summary['terrain_set']}` set (start-goal "
-        "pairs from the heightmap's geometry alone, the same for every source), the MuJoCo "
-        "quadruped following the DWA planner at 10 Hz, guided by a global path on the map "
-        "for map sources. Success: within the goal tolerance before the timeout. SPL "
-        "(Anderson et al. 2018): mean of success x shortest / max(path, shortest), shortest "
-        "the geodesic over the geometric free grid. Time to goal and path / straight-line "
-        "distance: means over the successes. Success intervals: Wilson 95%.\n\n"
-        + table(summary))
+        "pairs from the heightmap's geometry alone, the same for every source; those whose "
+        "straight line crosses an obstacle first), the MuJoCo quadruped following the DWA "
+        "planner at 10 Hz, guided by a global path on the map for map sources, on "
+        "calibrated P (fitted on val). Success: within the goal tolerance before the "
+        "timeout. SPL (Anderson et al. 2018): mean of success x shortest / max(path, "
+        "shortest), shortest the geodesic over the geometric free grid. Time to goal and "
+        "path / straight-line distance: means over the successes. Success intervals: "
+        "Wilson 95%. Goals moved: episodes whose goal lay on a cell the map blocks, so the "
+        "guide led to the nearest passable cell; guide fallbacks: episodes where at some "
+        "point no cell near the robot had a path (the planner then heads straight at the "
+        "goal).\n\n"
+        + table(summary)
+        + "\n## Paired comparisons\n\n"
+        "The same episodes walked by two sources. Success: exact McNemar test on the "
+        "episodes only one of the two succeeded on. SPL: mean per-episode difference (first "
+        "minus second), its 95% interval and two-sided p from a bootstrap over terrains "
+        f"({BOOTSTRAP_RESAMPLES} resamples).\n\n"
+        + comparison_table(summary["comparisons"]))
 
 
-def figure(heightmap: Heightmap, records: list[dict], sources: list[str]):
+MARKS = {"success": ("o", "limegreen"), "fell": ("x", "red"), "stuck": ("s", "orange"),
+         "timeout": ("D", "orange"), "left_map": ("^", "purple"), "unstable": ("v", "purple")}
+"""Where an episode's path ends: a mark and colour per outcome."""
+
+
+def figure(heightmap: Heightmap, records: list[dict], sources: list[str],
+           maps: dict[str, np.ndarray], extents: dict[str, tuple]):
+    """Per source, one panel: its calibrated P (mean over headings; the heightmap for
+    goal-only), every episode's start, goal and path, the path ending in its outcome's
+    mark."""
     from quadtrav.figures import plt  # the headless backend
 
     width, depth = heightmap.extent
-    fig, ax = plt.subplots(figsize=(6.5, 6))
-    image = ax.imshow(heightmap.heights, origin="lower", extent=(0, width, 0, depth),
-                      cmap="terrain")
-    fig.colorbar(image, ax=ax, label="height (m)", shrink=0.8)
-    colours = dict(zip(sources, plt.cm.tab10.colors, strict=False))
-    for source in sources:
-        for i, r in enumerate(rec for rec in records if rec["source"] == source):
+    n = len(sources)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n + 0.8, 4.0), layout="constrained",
+                             squeeze=False)
+    for ax, source in zip(axes[0], sources, strict=True):
+        if source in maps:
+            image = ax.imshow(maps[source], origin="lower", extent=extents[source],
+                              cmap="RdYlGn", vmin=0, vmax=1)
+            title = f"{source}: calibrated P"
+        else:
+            image = ax.imshow(heightmap.heights, origin="lower", extent=(0, width, 0, depth),
+                              cmap="terrain")
+            title = f"{source}: height (m)"
+        fig.colorbar(image, ax=ax, shrink=0.75)
+        for r in (rec for rec in records if rec["source"] == source):
             path = np.asarray(r["trajectory"])
-            ax.plot(path[:, 0], path[:, 1], color=colours[source], lw=1.5,
-                    label=source if i == 0 else None)
-            if r["outcome"] == "fell":
-                ax.plot(*path[-1], "x", color=colours[source], ms=10, mew=2.5)
-    for r in records:
-        if r["source"] == sources[0]:
-            ax.plot(*r["start"][:2], "o", color="white", mec="black", ms=8)
-            ax.plot(*r["goal"], "*", color="yellow", mec="black", ms=14)
-    ax.plot([], [], "o", color="white", mec="black", label="start")
-    ax.plot([], [], "*", color="yellow", mec="black", label="goal")
-    ax.plot([], [], "x", color="black", label="fell")
-    ax.set(xlim=(0, width), ylim=(0, depth), xlabel="x (m)", ylabel="y (m)",
-           title=heightmap.name)
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
-    fig.tight_layout()
+            ax.plot(path[:, 0], path[:, 1], color="black", lw=1.0)
+            marker, colour = MARKS[r["outcome"]]
+            ax.plot(*path[-1], marker, color=colour, mec="black", ms=7, mew=1.2)
+            ax.plot(*r["start"][:2], "o", color="white", mec="black", ms=5)
+            ax.plot(*r["goal"], "*", color="yellow", mec="black", ms=10)
+        wins = sum(rec["outcome"] == "success" for rec in records if rec["source"] == source)
+        total = sum(rec["source"] == source for rec in records)
+        ax.set(xlim=(0, width), ylim=(0, depth), xlabel="x (m)",
+               title=f"{title}\n{wins} of {total} reached")
+    axes[0][0].set_ylabel("y (m)")
+    handles = [axes[0][0].plot([], [], m, color=c, mec="black", ls="none", label=o)[0]
+               for o, (m, c) in MARKS.items()]
+    handles += [axes[0][0].plot([], [], "o", color="white", mec="black", ls="none",
+                                label="start")[0],
+                axes[0][0].plot([], [], "*", color="yellow", mec="black", ls="none",
+                                label="goal")[0]]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
+    fig.suptitle(heightmap.name)
     return fig
 
 
 def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         terrains_dir: Path = TERRAINS_DIR, maps_dir: Path = MAPS_DIR,
         summary_file: Path = SUMMARY_FILE, table_file: Path = TABLE_FILE,
-        figures_dir: Path = FIGURES_DIR) -> dict[str, Any]:
+        figures_dir: Path = FIGURES_DIR, episodes_file: Path = EPISODES_FILE,
+        calibration_file: Path = CALIBRATION_FILE) -> dict[str, Any]:
     """Run every episode; write the reports; return the summary."""
     from quadtrav.figures import save_png
     from quadtrav.rollouts.stage import available_cores, robot_config
@@ -215,8 +288,17 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         raise QuadtravError(terrains_dir / nav.terrain_set,
                             "no heightmaps (run `dvc repro terrain`)")
     files = map_files(nav.sources, heightmap_files, maps_dir)
+    calibrations = {}
+    if any(source != NONE for source in nav.sources):
+        found = load_calibrations(calibration_file)
+        for source in nav.sources:
+            if source != NONE and source not in found:
+                raise QuadtravError(calibration_file, f"no calibration of '{source}' (run "
+                                                      "`dvc repro calibrate`)")
+        calibrations = {s: found[s].to_dict() for s in nav.sources if s != NONE}
     jobs = [(f, nav.sources, {s: files[s, f.stem] for s in nav.sources if s != NONE},
-             asdict(nav), asdict(dwa), robot.to_dict(), asdict(end)) for f in heightmap_files]
+             calibrations, asdict(nav), asdict(dwa), robot.to_dict(), asdict(end))
+            for f in heightmap_files]
     workers = min(nav.workers or available_cores(), len(jobs))
     started = time.perf_counter()
     results = []
@@ -233,15 +315,19 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     elapsed = time.perf_counter() - started
     records = [r for result in results for r in result["episodes"]]
     per_source = {s: metrics([r for r in records if r["source"] == s]) for s in nav.sources}
+    comparisons = [compare(records, a, b, BOOTSTRAP_RESAMPLES, nav.seed)
+                   for a, b in pairs_to_compare(nav.sources, NONE)] if records else []
     summary = {"terrain_set": nav.terrain_set, "terrains": len(results),
                "episodes_per_source": per_source[nav.sources[0]]["episodes"],
-               "sources": per_source, "wall_s": round(elapsed, 1)}
+               "sources": per_source, "comparisons": comparisons, "wall_s": round(elapsed, 1)}
+    write_csv(episodes_file, CSV_COLUMNS, csv_rows(records))
     write_json(summary_file, summary)
     write_text(table_file, report_text(summary))
     figures = []
     for result in results:
         heightmap = Heightmap.load(result["file"])
-        figures.append(save_png(figure(heightmap, result["episodes"], nav.sources),
+        figures.append(save_png(figure(heightmap, result["episodes"], nav.sources,
+                                       result["maps"], result["extent"]),
                                 figures_dir / f"{result['terrain']}.png", dpi=80))
     for stale in figures_dir.glob("*.png"):
         if stale not in figures:
@@ -253,10 +339,14 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         mlflow.log_metrics({f"{source}.{key}": float(value)
                             for source, stats in per_source.items()
                             for key, value in stats.items() if value is not None})
+        mlflow.log_metrics({f"{c['first']}_vs_{c['second']}.{test}_p": c[test]["p"]
+                            for c in comparisons for test in ("success", "spl")})
         mlflow.log_metric("wall_s", elapsed)
         mlflow.log_artifact(str(summary_file))
         mlflow.log_artifact(str(table_file))
+        mlflow.log_artifact(str(episodes_file))
     print(table(summary), end="")
+    print(comparison_table(comparisons), end="")
     print(f"navigate: {len(records)} episodes on {len(results)} terrains in {elapsed:.0f} s "
           f"wall -> {summary_file}")
     return summary

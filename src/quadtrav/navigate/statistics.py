@@ -1,0 +1,136 @@
+"""Navigation statistics over per-episode records: each source's rates, and paired tests
+between sources.
+
+Every source walks the same episodes (terrain, start, goal), so sources are compared
+*paired*: on success, the exact McNemar test (the two-sided binomial test of the
+discordant pairs: episodes one source succeeded on and the other did not); on SPL, a
+paired bootstrap over terrains (episodes of one terrain share its obstacles, so terrains,
+not episodes, are the independent units): resample terrains with replacement, take the mean
+per-episode SPL difference, report its 95% interval and a two-sided p (twice the share of
+resamples on the far side of 0, at most 1).
+
+A record is a dict with at least ``source``, ``terrain``, ``episode`` (its index on the
+terrain), ``outcome`` (:data:`quadtrav.navigate.closed_loop.OUTCOMES`), ``time_s``,
+``path_m``, ``straight_m`` and ``geodesic_m``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def spl(record: dict) -> float:
+    """Success weighted by path length (Anderson et al. 2018) of one episode:
+    ``success x shortest / max(path, shortest)``, shortest the geodesic."""
+    if record["outcome"] != "success":
+        return 0.0
+    return record["geodesic_m"] / max(record["path_m"], record["geodesic_m"])
+
+
+def wilson(successes: int, n: int) -> tuple[float | None, float | None]:
+    """The 95% Wilson score interval of a success rate (None without episodes)."""
+    if not n:
+        return None, None
+    from scipy.stats import binomtest
+
+    interval = binomtest(successes, n).proportion_ci(0.95, method="wilson")
+    return round(float(interval.low), 4), round(float(interval.high), 4)
+
+
+def source_metrics(records: Sequence[dict], outcomes: Sequence[str]) -> dict[str, float | None]:
+    """One source's figures over its episode records: episodes, success rate and its Wilson
+    interval, the count of each other outcome, mean time to goal and path / straight line
+    over the successes, and SPL."""
+    n = len(records)
+    counts = {reason: sum(r["outcome"] == reason for r in records) for reason in outcomes}
+    wins = [r for r in records if r["outcome"] == "success"]
+    low, high = wilson(counts["success"], n)
+    return {
+        "episodes": n,
+        "success_rate": round(counts["success"] / n, 4) if n else 0.0,
+        "success_ci95_low": low, "success_ci95_high": high,
+        "falls": counts["fell"], "stuck": counts["stuck"], "timeouts": counts["timeout"],
+        "left_map": counts["left_map"], "unstable": counts["unstable"],
+        "time_to_goal_s": round(float(np.mean([r["time_s"] for r in wins])), 2) if wins
+        else None,
+        "path_ratio": round(float(np.mean([r["path_m"] / r["straight_m"] for r in wins])), 3)
+        if wins else None,
+        "spl": round(float(np.mean([spl(r) for r in records])), 4) if n else 0.0,
+    }
+
+
+def mcnemar_exact(first: Sequence[bool], second: Sequence[bool]) -> dict[str, float | int]:
+    """The exact McNemar test of paired outcomes: ``only_first`` (first succeeded, second
+    did not), ``only_second`` and the two-sided p (1 when no pair is discordant)."""
+    first = np.asarray(first, bool)
+    second = np.asarray(second, bool)
+    if first.shape != second.shape:
+        raise ValueError("paired outcomes must be of one length")
+    b = int(np.sum(first & ~second))
+    c = int(np.sum(~first & second))
+    if b + c == 0:
+        return {"only_first": b, "only_second": c, "p": 1.0}
+    from scipy.stats import binomtest
+
+    return {"only_first": b, "only_second": c,
+            "p": float(binomtest(b, b + c, 0.5, alternative="two-sided").pvalue)}
+
+
+def paired_bootstrap(terrain: Sequence[str], first: Sequence[float], second: Sequence[float],
+                     resamples: int = 2000, seed: int = 0) -> dict[str, float]:
+    """The mean of ``first - second`` over paired episodes, its 95% interval and two-sided
+    p from resampling whole terrains with replacement (each resample's mean over all of its
+    episodes)."""
+    terrain = np.asarray(terrain)
+    diff = np.asarray(first, np.float64) - np.asarray(second, np.float64)
+    if diff.shape != terrain.shape or not len(diff):
+        raise ValueError("need one terrain per paired episode, and at least one episode")
+    names, which = np.unique(terrain, return_inverse=True)
+    sums = np.bincount(which, diff, minlength=len(names))
+    counts = np.bincount(which, minlength=len(names)).astype(np.float64)
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(len(names), size=(resamples, len(names)))
+    means = sums[picks].sum(axis=1) / counts[picks].sum(axis=1)
+    low, high = np.quantile(means, [0.025, 0.975])
+    mean = float(diff.mean())
+    if mean == 0.0 and np.all(means == 0.0):
+        p = 1.0
+    else:
+        far = np.mean(means <= 0.0) if mean > 0 else np.mean(means >= 0.0)
+        p = float(min(1.0, 2.0 * far))
+    return {"mean": round(mean, 4), "ci95_low": round(float(low), 4),
+            "ci95_high": round(float(high), 4), "p": round(p, 4)}
+
+
+def compare(records: Sequence[dict], first: str, second: str, resamples: int = 2000,
+            seed: int = 0) -> dict:
+    """``first`` against ``second`` on the episodes both walked: McNemar on success and
+    the paired terrain bootstrap on SPL."""
+    def keyed(source: str) -> dict[tuple[str, int], dict]:
+        return {(r["terrain"], r["episode"]): r for r in records if r["source"] == source}
+
+    a, b = keyed(first), keyed(second)
+    common = sorted(set(a) & set(b))
+    if not common:
+        raise ValueError(f"'{first}' and '{second}' share no episodes")
+    success_a = [a[k]["outcome"] == "success" for k in common]
+    success_b = [b[k]["outcome"] == "success" for k in common]
+    return {"first": first, "second": second, "episodes": len(common),
+            "success": {"first": round(float(np.mean(success_a)), 4),
+                        "second": round(float(np.mean(success_b)), 4),
+                        **mcnemar_exact(success_a, success_b)},
+            "spl": paired_bootstrap([k[0] for k in common], [spl(a[k]) for k in common],
+                                    [spl(b[k]) for k in common], resamples, seed)}
+
+
+def pairs_to_compare(sources: Sequence[str], none: str = "none",
+                     cnn_pair: tuple[str, str] = ("improved", "baseline")
+                     ) -> list[tuple[str, str]]:
+    """Every source against the goal-only ``none``, and the improved CNN against the
+    baseline, where those sources are configured."""
+    pairs = [(s, none) for s in sources if s != none] if none in sources else []
+    if all(s in sources for s in cnn_pair):
+        pairs.append(cnn_pair)
+    return pairs

@@ -1,0 +1,81 @@
+"""Navigation statistics on hand-made episode records."""
+
+from __future__ import annotations
+
+import pytest
+
+from quadtrav.navigate.closed_loop import OUTCOMES
+from quadtrav.navigate.statistics import (
+    compare,
+    mcnemar_exact,
+    paired_bootstrap,
+    pairs_to_compare,
+    source_metrics,
+    spl,
+)
+
+
+def record(source: str, terrain: str, episode: int, outcome: str, path_m: float = 5.0,
+           geodesic_m: float = 4.0, time_s: float = 12.0) -> dict:
+    return {"source": source, "terrain": terrain, "episode": episode, "outcome": outcome,
+            "time_s": time_s, "path_m": path_m, "straight_m": 4.0, "geodesic_m": geodesic_m}
+
+
+def test_spl_weighs_success_by_path_length():
+    assert spl(record("a", "t", 0, "success", path_m=5.0, geodesic_m=4.0)) == 0.8
+    assert spl(record("a", "t", 0, "success", path_m=3.5, geodesic_m=4.0)) == 1.0  # tolerance
+    assert spl(record("a", "t", 0, "fell", path_m=4.0, geodesic_m=4.0)) == 0.0
+
+
+def test_source_metrics_count_outcomes_and_average_over_successes():
+    records = [record("a", "t", 0, "success", path_m=5.0, time_s=10.0),
+               record("a", "t", 1, "success", path_m=4.0, time_s=14.0),
+               record("a", "t", 2, "stuck"), record("a", "u", 0, "fell")]
+    stats = source_metrics(records, OUTCOMES)
+    assert stats["episodes"] == 4 and stats["success_rate"] == 0.5
+    assert (stats["falls"], stats["stuck"], stats["timeouts"]) == (1, 1, 0)
+    assert stats["time_to_goal_s"] == 12.0
+    assert stats["path_ratio"] == pytest.approx((5.0 / 4.0 + 1.0) / 2, abs=1e-3)
+    assert stats["spl"] == pytest.approx((0.8 + 1.0) / 4)
+    assert stats["success_ci95_low"] < 0.5 < stats["success_ci95_high"]
+
+
+def test_mcnemar_exact_on_a_hand_made_table():
+    # 8 episodes only the first source reached, 2 only the second, 5 both, 5 neither:
+    # two-sided binomial p of 8 of 10 at 1/2 = 2 x (45 + 10 + 1) / 1024
+    first = [True] * 8 + [False] * 2 + [True] * 5 + [False] * 5
+    second = [False] * 8 + [True] * 2 + [True] * 5 + [False] * 5
+    result = mcnemar_exact(first, second)
+    assert (result["only_first"], result["only_second"]) == (8, 2)
+    assert result["p"] == pytest.approx(112 / 1024)
+    assert mcnemar_exact([True, False], [True, False])["p"] == 1.0
+
+
+def test_paired_bootstrap_resamples_terrains():
+    terrain = ["a"] * 4 + ["b"] * 4 + ["c"] * 4
+    better = paired_bootstrap(terrain, [1.0] * 12, [0.5] * 12, resamples=500)
+    assert better["mean"] == 0.5 and better["ci95_low"] == better["ci95_high"] == 0.5
+    assert better["p"] == 0.0
+    # one terrain carries the whole difference: the interval spans 0 or nearly
+    mixed = paired_bootstrap(terrain, [1.0] * 4 + [0.5] * 8, [0.5] * 12, resamples=2000)
+    assert mixed["ci95_low"] == 0.0 and mixed["ci95_high"] == pytest.approx(0.5)
+    assert mixed["p"] > 0.05
+    with pytest.raises(ValueError, match="one terrain per"):
+        paired_bootstrap(["a"], [1.0, 1.0], [0.0, 0.0])
+
+
+def test_compare_pairs_episodes_by_terrain_and_index():
+    records = [record("none", "t", 0, "fell"), record("none", "t", 1, "success"),
+               record("map", "t", 1, "success"), record("map", "t", 0, "success"),
+               record("map", "u", 0, "success")]  # only one source walked u/0: not paired
+    result = compare(records, "map", "none", resamples=200)
+    assert result["episodes"] == 2
+    assert (result["success"]["only_first"], result["success"]["only_second"]) == (1, 0)
+    assert result["spl"]["mean"] == pytest.approx(0.4)
+
+
+def test_pairs_to_compare():
+    assert pairs_to_compare(["none", "geometric", "baseline", "improved"]) == [
+        ("geometric", "none"), ("baseline", "none"), ("improved", "none"),
+        ("improved", "baseline")]
+    assert pairs_to_compare(["geometric"]) == []
