@@ -1,14 +1,16 @@
-"""The ``maps`` stage: every classifier's traversability map of every test terrain.
+"""The ``maps`` stage: every classifier's traversability map of every terrain of the
+mapped sets (``evaluate.maps.sets``: the test set, and val, whose navigation episodes
+choose the planner's settings).
 
     python -m quadtrav.evaluate.map_stage [--params params.yaml] [key=value ...]
 
-For each heightmap of ``data/terrains/<evaluate.test_set>/`` and each classifier (the
+For each heightmap of ``data/terrains/<set>/`` and each classifier (the
 geometric baseline as the ``evaluate`` stage fitted it, ``data/evaluation/geometric.json``,
 and every model of ``evaluate.models``), P(traversable) at every ``evaluate.maps.stride``-th
 cell and ``evaluate.maps.headings`` headings (:func:`quadtrav.evaluate.maps.
 traversability_map`, batched). Writes ``data/maps/<classifier>/<terrain>.npz`` (what the
 ``navigate`` stage plans on) and ``reports/maps/<terrain>.png``: the terrain beside each
-classifier's minimum over headings, with the test set's labeled rollout samples on top.
+classifier's minimum over headings, with the set's labeled rollout samples on top.
 
 Each map records a fingerprint of what it was computed from (the heightmap's and the
 classifier file's bytes, patch geometry, map settings, every module this command imports);
@@ -116,12 +118,15 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     loaded = load_params(params, list(overrides or []))
     cfg = evaluate_config(loaded, params)
     patch = section(loaded, "dataset", DatasetConfig, params).patch
-    heightmap_files = sorted((terrains_dir / cfg.test_set).glob(f"*{SUFFIX}"))
-    if not heightmap_files:
-        raise QuadtravError(terrains_dir / cfg.test_set, "no heightmaps (run `dvc repro "
-                                                         "terrain`)")
+    heightmap_files, set_of = [], {}
+    for name in cfg.maps.sets:
+        found = sorted((terrains_dir / name).glob(f"*{SUFFIX}"))
+        if not found:
+            raise QuadtravError(terrains_dir / name, "no heightmaps (run `dvc repro terrain`)")
+        heightmap_files += found
+        set_of.update({path: name for path in found})
     files = classifier_files(cfg.models, models_dir, eval_dir)
-    test = load_set(data_dir / f"{cfg.test_set}.npz")
+    labeled = {name: load_set(data_dir / f"{name}.npz") for name in cfg.maps.sets}
 
     from quadtrav.evaluate.map_figure import map_figure, truth_from_dataset
     from quadtrav.figures import save_png
@@ -153,7 +158,9 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
             maps.append(tmap)
             summary.setdefault(name, {})[heightmap_file.stem] = round(
                 tmap.traversable_share(cfg.threshold), 4)
-        truth = truth_from_dataset(test, heightmap_file.stem, data_dir / f"{cfg.test_set}.npz")
+        name = set_of[heightmap_file]
+        truth = truth_from_dataset(labeled[name], heightmap_file.stem,
+                                   data_dir / f"{name}.npz")
         save_png(map_figure(heightmap, maps, truth), figures_dir / f"{heightmap_file.stem}.png",
                  dpi=80)
     removed = remove_stale(maps_dir, files, heightmap_files)
