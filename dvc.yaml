@@ -397,6 +397,7 @@ stages:
       - evaluate.test_set
       - evaluate.models
       - evaluate.maps
+      - navigate.tune.set
       - dataset.patch
     outs:
       - data/maps:

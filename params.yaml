@@ -215,11 +215,7 @@ evaluate:
   threshold: 0.5
   geometric: {fit_set: train60}
   bootstrap: {resamples: 1000, level: 0.95, seed: 0}
-  maps:
-    sets: [test, val]
-    headings: 32
-    stride: 5
-    chunk: 8192
+  maps: {headings: 32, stride: 5, chunk: 8192}
   paper:
     baseline: {accuracy: 0.82, cell: baseline-train12-adadelta, setup: '12 heightmaps,
         5-5-5, Adadelta'}
@@ -240,6 +236,10 @@ navigate:
   workers: 0
   episodes: {cell_m: 0.25, footprint_m: 0.8, max_slope_deg: 25.0, max_step_m: 0.2,
     edge_margin_m: 1.0, min_distance_m: 4.0, max_distance_m: 7.0, candidates: 400}
+  tune:
+    set: val
+    reject_below: [0.3, 0.5, 0.7]
+    risk_gain: [0.0, 1.0]
 model:
   optimizer:
     name: adam

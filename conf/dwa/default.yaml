@@ -33,7 +33,10 @@ progress_gain: 1.0         # change in distance to goal over the trajectory, / (
 speed_gain: 1.0            # (v_max - v) / (v_max - v_min): prefer fast
 traversability_gain: 1.0   # 1 - mean P(traversable) along the trajectory: the paper's cost
 risk_gain: 0.0             # 1 - least P along it, its worst pose, so one bad cell is not
-                           # averaged away (0: the paper's plain traversability cost)
+                           # averaged away (0: the paper's plain traversability cost).
+                           # The navigate stage chooses it and reject_below on val episodes
+                           # among navigate.tune's candidates; these values are used where
+                           # that lists none, and by any other caller of the planner
 
 # Hard reject: a trajectory that walks through any pose with P(traversable) below this is
 # inadmissible, like a lethal cell of a ROS costmap (turning on the spot is never rejected:

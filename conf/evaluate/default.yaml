@@ -9,7 +9,6 @@ bootstrap:
   level: 0.95
   seed: 0
 maps:
-  sets: [test, val]            # test: navigation's results; val: its episodes tune the planner
   headings: 32                 # IDSIA's 32 headings; the map's minimum is over all of them
   stride: 5                    # every 5th grid cell: 0.25 m on the 0.05 m test maps
   chunk: 8192                  # patches per inference batch (memory bound)

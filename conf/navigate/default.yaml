@@ -22,3 +22,12 @@ episodes:
   max_distance_m: 7.0
   candidates: 400           # pairs drawn; those whose straight line crosses a non-free
                             # cell (something to go around) are taken first
+
+# Planner settings chosen on episodes of another set, never on test: every combination of
+# the candidates walks tune.set's episodes with every map source (the same episode rules),
+# and the one with the highest success rate over the map sources (then SPL, then the first
+# listed) is the one the test episodes use. An empty list keeps conf/dwa's value.
+tune:
+  set: val                  # the maps stage maps this set too
+  reject_below: [0.3, 0.5, 0.7]  # calibrated P below which a trajectory is rejected
+  risk_gain: [0.0, 1.0]     # 0: the paper's plain cost; 1: the worst pose weighs as the mean

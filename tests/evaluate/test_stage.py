@@ -65,8 +65,8 @@ def params_yaml() -> str:
     for name in cfg.models:
         cfg.models[name].patch_size = PATCH
     cfg.evaluate.bootstrap.resamples = 50
-    cfg.evaluate.maps.merge_with({"sets": ["test"], "headings": HEADINGS, "stride": 10,
-                                  "chunk": 64})
+    cfg.evaluate.maps.merge_with({"headings": HEADINGS, "stride": 10, "chunk": 64})
+    cfg.navigate.tune.set = "test"  # only the test terrains are mapped here
     cfg.ablation = OmegaConf.merge(cfg.ablation, {"seeds": SEEDS, "max_samples": 400,
                                                   "epoch_samples": 200, "patience": 2})
     cfg.ablation.cells = CELLS

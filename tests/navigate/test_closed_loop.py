@@ -94,6 +94,8 @@ def tiny_nav_project(root: Path) -> Path:
     cfg.navigate.sources = ["none", "geometric"]
     cfg.navigate.episodes.min_distance_m = 2.0
     cfg.navigate.episodes.max_distance_m = 3.0
+    cfg.navigate.tune.reject_below = []  # no tuning here: test_stage_tunes_on_val does it
+    cfg.navigate.tune.risk_gain = []
     (root / "params.yaml").write_text(params_text(cfg))
     n = int(round(6.0 / RES)) + 1
     heightmap = Heightmap(np.zeros((n, n)), RES, {"name": "test-000-flat", "seed": 2})
@@ -129,6 +131,35 @@ def test_stage_writes_metrics_per_source(tmp_path: Path):
     (pair,) = summary["comparisons"]
     assert (pair["first"], pair["second"], pair["episodes"]) == ("geometric", "none", 1)
     assert "McNemar" in (root / "reports/navigation.md").read_text()
+
+
+@pytest.mark.slow
+def test_stage_tunes_on_val_and_uses_the_choice_on_test(tmp_path: Path):
+    root = tiny_nav_project(tmp_path)
+    params = yaml.safe_load((root / "params.yaml").read_text())
+    params["navigate"]["tune"] = {"set": "val", "reject_below": [0.5, 0.99],
+                                  "risk_gain": [0.0]}
+    (root / "params.yaml").write_text(yaml.safe_dump(params))
+    (root / "data/terrains/val").mkdir()
+    shutil.copy(root / "data/terrains/test/test-000-flat.npz",
+                root / "data/terrains/val/val-000-flat.npz")
+    shutil.copy(root / "data/maps/geometric/test-000-flat.npz",
+                root / "data/maps/geometric/val-000-flat.npz")
+    # the val map: P = 0.9 everywhere, so reject_below 0.99 blocks every move
+    trav = TraversabilityMap.load(root / "data/maps/geometric/val-000-flat.npz")
+    TraversabilityMap(np.full_like(trav.prob, 0.9), trav.x, trav.y, trav.yaw,
+                      "geometric").save(root / "data/maps/geometric/val-000-flat.npz")
+    result = run_module("quadtrav.navigate", cwd=root)
+    assert result.returncode == 0, result.stderr[-3000:]
+    summary = json.loads((root / "reports/navigation.json").read_text())
+    rows = summary["tuning"]["candidates"]
+    assert [row["reject_below"] for row in rows] == [0.5, 0.99]
+    assert rows[1]["success_rate"] == 0.0  # nothing admissible: it never got there
+    assert summary["tuning"]["chosen"] == 0 and summary["planner"]["reject_below"] == 0.5
+    tuned = list(csv.DictReader((root / "data/navigation/tuning.csv").open()))
+    assert {r["terrain"] for r in tuned} == {"val-000-flat"}
+    assert {r["setting"] for r in tuned} == {"0", "1"}
+    assert "chosen on `val`" in (root / "reports/navigation.md").read_text()
 
 
 def test_missing_calibration_is_one_clear_error(tmp_path: Path):

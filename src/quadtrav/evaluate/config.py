@@ -26,9 +26,6 @@ class BootstrapConfig:
 
 @dataclass
 class MapsConfig:
-    sets: list[str]
-    """The terrain sets mapped: the test set (navigation's results) and the set whose
-    episodes choose the planner's settings (``navigate.tune.set``)."""
     headings: int
     stride: int
     """Map every stride-th heightmap sample in x and y."""
@@ -71,9 +68,6 @@ def evaluate_config(cfg: DictConfig, where: str | Path = "params.yaml") -> Evalu
     if evaluate.bootstrap.resamples < 1 or not 0.0 < evaluate.bootstrap.level < 1.0:
         raise QuadtravError(f"{where}: evaluate.bootstrap",
                             "needs resamples >= 1 and 0 < level < 1")
-    if not evaluate.maps.sets or len(set(evaluate.maps.sets)) != len(evaluate.maps.sets):
-        raise QuadtravError(f"{where}: evaluate.maps.sets", "must name at least one set, "
-                                                            "none twice")
     for name in ("headings", "stride", "chunk"):
         if getattr(evaluate.maps, name) < 1:
             raise QuadtravError(f"{where}: evaluate.maps.{name}", "must be at least 1")

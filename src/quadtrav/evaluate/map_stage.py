@@ -1,6 +1,6 @@
-"""The ``maps`` stage: every classifier's traversability map of every terrain of the
-mapped sets (``evaluate.maps.sets``: the test set, and val, whose navigation episodes
-choose the planner's settings).
+"""The ``maps`` stage: every classifier's traversability map of every terrain of the test
+set and of the set whose navigation episodes choose the planner's settings
+(``navigate.tune.set``, val by default).
 
     python -m quadtrav.evaluate.map_stage [--params params.yaml] [key=value ...]
 
@@ -49,6 +49,18 @@ STAGE_MODULE = "quadtrav.evaluate.map_stage"
 TERRAINS_DIR = Path("data/terrains")
 MAPS_DIR = Path("data/maps")
 FIGURES_DIR = Path("reports/maps")
+
+
+def mapped_sets(loaded: Any, test_set: str, where: Path | str) -> list[str]:
+    """The test set, then ``navigate.tune.set`` where one is configured and differs (read
+    from the composed config as it stands, so this stage's code does not import the
+    navigate stage's)."""
+    tune = loaded.get("navigate", {}).get("tune", {}).get("set")
+    if tune is None:
+        return [test_set]
+    if not isinstance(tune, str) or not tune:
+        raise QuadtravError(f"{where}: navigate.tune.set", f"must be a set name, got {tune!r}")
+    return [test_set] if tune == test_set else [test_set, tune]
 
 
 def classifier_files(names: list[str], models_dir: Path, eval_dir: Path) -> dict[str, Path]:
@@ -119,14 +131,15 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     cfg = evaluate_config(loaded, params)
     patch = section(loaded, "dataset", DatasetConfig, params).patch
     heightmap_files, set_of = [], {}
-    for name in cfg.maps.sets:
+    sets = mapped_sets(loaded, cfg.test_set, params)
+    for name in sets:
         found = sorted((terrains_dir / name).glob(f"*{SUFFIX}"))
         if not found:
             raise QuadtravError(terrains_dir / name, "no heightmaps (run `dvc repro terrain`)")
         heightmap_files += found
         set_of.update({path: name for path in found})
     files = classifier_files(cfg.models, models_dir, eval_dir)
-    labeled = {name: load_set(data_dir / f"{name}.npz") for name in cfg.maps.sets}
+    labeled = {name: load_set(data_dir / f"{name}.npz") for name in sets}
 
     from quadtrav.evaluate.map_figure import map_figure, truth_from_dataset
     from quadtrav.figures import save_png

@@ -41,6 +41,18 @@ class EpisodeConfig:
 
 
 @dataclass
+class TuneConfig:
+    """The planner settings chosen on episodes of a set other than test."""
+
+    set: str
+    """Terrains of ``data/terrains/<set>/`` (the maps stage maps them too); never test."""
+    reject_below: list[float]
+    """Candidates for ``dwa.reject_below`` (empty: keep the dwa section's)."""
+    risk_gain: list[float]
+    """Candidates for ``dwa.risk_gain`` (empty: keep the dwa section's)."""
+
+
+@dataclass
 class NavigateConfig:
     """Closed-loop navigation runs."""
 
@@ -63,6 +75,8 @@ class NavigateConfig:
     """Processes (one terrain each at a time); 0: one per available core."""
     episodes: EpisodeConfig
     """How the start-goal pairs are drawn."""
+    tune: TuneConfig
+    """Which planner settings are chosen on ``tune.set`` episodes before the test run."""
 
 
 def navigate_config(cfg: DictConfig, where: str | Path = "params.yaml") -> NavigateConfig:
@@ -90,6 +104,13 @@ def check(nav: NavigateConfig, where: str | Path = "params.yaml") -> None:
         raise bad("stuck_progress_m", "must not be negative")
     if nav.workers < 0:
         raise bad("workers", "must not be negative (0: one per core)")
+    if nav.tune.set == nav.terrain_set:
+        raise bad("tune.set", f"must not be the terrain set '{nav.terrain_set}': settings "
+                              "chosen on the episodes they are scored on")
+    if any(not 0.0 <= value <= 1.0 for value in nav.tune.reject_below):
+        raise bad("tune.reject_below", "every candidate must be a probability in [0, 1]")
+    if any(value < 0 for value in nav.tune.risk_gain):
+        raise bad("tune.risk_gain", "every candidate must not be negative")
     ep = nav.episodes
     for name in ("cell_m", "footprint_m", "max_slope_deg", "max_step_m", "min_distance_m"):
         if not getattr(ep, name) > 0:

@@ -11,6 +11,13 @@ calibrated by the ``calibrate`` stage's ``data/calibration/calibration.json`` (f
 val), so ``dwa.reject_below`` and the costs mean the same for every source. All of a
 terrain's episodes of all sources run in one robot batch; terrains run in parallel.
 
+First, the planner's ``reject_below`` and ``risk_gain`` are chosen on the episodes of
+``navigate.tune.set`` (val), never on test: every combination of ``navigate.tune``'s
+candidates walks them with every map source, and the one with the highest success rate over
+the map sources (then SPL, then the first listed) is used for every test episode (the
+episodes of that search: ``data/navigation/tuning.csv``; the table: the report's last
+section).
+
 Writes ``data/navigation/episodes.csv`` (one row per episode and source: terrain, episode,
 start, goal, outcome, time, path length, straight and geodesic distance, SPL and the
 guide's improvisations), ``reports/navigation.json`` (DVC metrics, per source: episodes,
@@ -28,7 +35,7 @@ shorter than the straight line).
 from __future__ import annotations
 
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -210,13 +217,23 @@ def report_text(summary: dict) -> str:
         "guide led to the nearest passable cell; guide fallbacks: episodes where at some "
         "point no cell near the robot had a path (the planner then heads straight at the "
         "goal).\n\n"
+        + f"Planner settings: `reject_below` {summary['planner']['reject_below']:g}, "
+        f"`risk_gain` {summary['planner']['risk_gain']:g}"
+        + (f", chosen on the `{summary['tuning']['set']}` episodes (below).\n\n"
+           if summary.get("tuning") else " (dwa config).\n\n")
         + table(summary)
         + "\n## Paired comparisons\n\n"
         "The same episodes walked by two sources. Success: exact McNemar test on the "
         "episodes only one of the two succeeded on. SPL: mean per-episode difference (first "
         "minus second), its 95% interval and two-sided p from a bootstrap over terrains "
         f"({BOOTSTRAP_RESAMPLES} resamples).\n\n"
-        + comparison_table(summary["comparisons"]))
+        + comparison_table(summary["comparisons"])
+        + (("\n## Planner settings chosen on `" + summary["tuning"]["set"] + "`\n\n"
+            "Every combination of the candidates (`navigate.tune`) walked the "
+            f"`{summary['tuning']['set']}` episodes with every map source; the highest "
+            "success rate over the map sources (then SPL) was chosen for the test "
+            "episodes.\n\n" + tuning_table(summary["tuning"]))
+           if summary.get("tuning") else ""))
 
 
 MARKS = {"success": ("o", "limegreen"), "fell": ("x", "red"), "stuck": ("s", "orange"),
@@ -268,14 +285,102 @@ def figure(heightmap: Heightmap, records: list[dict], sources: list[str],
     return fig
 
 
+def calibrations_of(sources: list[str], calibration_file: Path) -> dict[str, dict]:
+    """Each map source's calibration (as a dict, for the workers), every one checked."""
+    if all(source == NONE for source in sources):
+        return {}
+    found = load_calibrations(calibration_file)
+    for source in sources:
+        if source != NONE and source not in found:
+            raise QuadtravError(calibration_file, f"no calibration of '{source}' (run "
+                                                  "`dvc repro calibrate`)")
+    return {s: found[s].to_dict() for s in sources if s != NONE}
+
+
+def terrain_files(terrains_dir: Path, name: str) -> list[Path]:
+    files = sorted((terrains_dir / name).glob(f"*{SUFFIX}"))
+    if not files:
+        raise QuadtravError(terrains_dir / name, "no heightmaps (run `dvc repro terrain`)")
+    return files
+
+
+def walk(heightmap_files: list[Path], sources: list[str], maps_dir: Path,
+         calibrations: dict[str, dict], nav: NavigateConfig, settings: list[DWAConfig],
+         robot: RobotConfig, end: Any, desc: str) -> list[dict[str, Any]]:
+    """Every episode of every source on every terrain, once per planner setting; one
+    result per (terrain, setting), each record tagged with its ``setting`` index."""
+    from quadtrav.rollouts.stage import available_cores
+
+    files = map_files(sources, heightmap_files, maps_dir)
+    jobs = [(f, sources, {s: files[s, f.stem] for s in sources if s != NONE},
+             calibrations, asdict(nav), asdict(dwa), robot.to_dict(), asdict(end))
+            for f in heightmap_files for dwa in settings]
+    workers = min(nav.workers or available_cores(), len(jobs))
+    results = []
+    with tqdm(total=len(jobs), desc=desc, unit="terrain") as bar:
+        if workers <= 1:
+            outputs = map(_terrain, jobs)
+            for result in outputs:
+                results.append(result)
+                bar.update()
+        else:
+            with worker_pool(workers) as pool:
+                for result in pool.map(_terrain, jobs):
+                    results.append(result)
+                    bar.update()
+    for index, result in enumerate(results):
+        for record in result["episodes"]:
+            record["setting"] = index % len(settings)
+    return results
+
+
+def candidates(dwa: DWAConfig, nav: NavigateConfig) -> list[DWAConfig]:
+    """Every combination of ``navigate.tune``'s candidates (an empty list: dwa's value)."""
+    return [replace(dwa, reject_below=float(rb), risk_gain=float(rg))
+            for rb in (nav.tune.reject_below or [dwa.reject_below])
+            for rg in (nav.tune.risk_gain or [dwa.risk_gain])]
+
+
+def tune(records: list[dict], settings: list[DWAConfig], sources: list[str]) -> dict:
+    """Each setting's success rate and SPL over the map sources, and the chosen one: the
+    highest success rate, then SPL, then the first listed."""
+    rows = []
+    for index, dwa in enumerate(settings):
+        mine = [r for r in records if r["setting"] == index]
+        per = {s: source_metrics([r for r in mine if r["source"] == s], OUTCOMES)
+               for s in sources}
+        rows.append({"reject_below": dwa.reject_below, "risk_gain": dwa.risk_gain,
+                     "success_rate": round(float(np.mean([per[s]["success_rate"]
+                                                          for s in sources])), 4),
+                     "spl": round(float(np.mean([per[s]["spl"] for s in sources])), 4),
+                     "falls": int(sum(per[s]["falls"] for s in sources)),
+                     "per_source": {s: {"success_rate": per[s]["success_rate"],
+                                        "spl": per[s]["spl"]} for s in sources}})
+    best = max(range(len(rows)), key=lambda i: (rows[i]["success_rate"], rows[i]["spl"], -i))
+    return {"candidates": rows, "chosen": best}
+
+
+def tuning_table(tuning: dict) -> str:
+    head = ["reject_below", "risk_gain", "success (mean over map sources)", "SPL", "falls",
+            "chosen"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for i, row in enumerate(tuning["candidates"]):
+        lines.append("| " + " | ".join([
+            f"{row['reject_below']:g}", f"{row['risk_gain']:g}",
+            f"{100 * row['success_rate']:.1f}%", f"{row['spl']:.3f}", str(row["falls"]),
+            "**yes**" if i == tuning["chosen"] else ""]) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         terrains_dir: Path = TERRAINS_DIR, maps_dir: Path = MAPS_DIR,
         summary_file: Path = SUMMARY_FILE, table_file: Path = TABLE_FILE,
         figures_dir: Path = FIGURES_DIR, episodes_file: Path = EPISODES_FILE,
         calibration_file: Path = CALIBRATION_FILE) -> dict[str, Any]:
-    """Run every episode; write the reports; return the summary."""
+    """Choose the planner's settings on ``navigate.tune.set``, run every test episode with
+    them; write the reports; return the summary."""
     from quadtrav.figures import save_png
-    from quadtrav.rollouts.stage import available_cores, robot_config
+    from quadtrav.rollouts.stage import robot_config
 
     loaded = load_params(params, list(overrides or []))
     nav = navigate_config(loaded, params)
@@ -283,35 +388,28 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     robot = robot_config(loaded, params)
     end = section(loaded, "rollouts", RolloutsConfig, params).end if "rollouts" in loaded \
         else RolloutsConfig().end
-    heightmap_files = sorted((terrains_dir / nav.terrain_set).glob(f"*{SUFFIX}"))
-    if not heightmap_files:
-        raise QuadtravError(terrains_dir / nav.terrain_set,
-                            "no heightmaps (run `dvc repro terrain`)")
-    files = map_files(nav.sources, heightmap_files, maps_dir)
-    calibrations = {}
-    if any(source != NONE for source in nav.sources):
-        found = load_calibrations(calibration_file)
-        for source in nav.sources:
-            if source != NONE and source not in found:
-                raise QuadtravError(calibration_file, f"no calibration of '{source}' (run "
-                                                      "`dvc repro calibrate`)")
-        calibrations = {s: found[s].to_dict() for s in nav.sources if s != NONE}
-    jobs = [(f, nav.sources, {s: files[s, f.stem] for s in nav.sources if s != NONE},
-             calibrations, asdict(nav), asdict(dwa), robot.to_dict(), asdict(end))
-            for f in heightmap_files]
-    workers = min(nav.workers or available_cores(), len(jobs))
+    heightmap_files = terrain_files(terrains_dir, nav.terrain_set)
+    calibrations = calibrations_of(nav.sources, calibration_file)
+    map_files(nav.sources, heightmap_files, maps_dir)  # every test map, before tuning
     started = time.perf_counter()
-    results = []
-    with tqdm(total=len(jobs), desc="navigate", unit="terrain") as bar:
-        if workers <= 1:
-            for job in jobs:
-                results.append(_terrain(job))
-                bar.update()
-        else:
-            with worker_pool(workers) as pool:
-                for result in pool.map(_terrain, jobs):
-                    results.append(result)
-                    bar.update()
+    settings = candidates(dwa, nav)
+    map_sources = [s for s in nav.sources if s != NONE]
+    tuning = None
+    if len(settings) > 1 and map_sources:
+        tuned = walk(terrain_files(terrains_dir, nav.tune.set), map_sources, maps_dir,
+                     calibrations, nav, settings, robot, end, f"tune on {nav.tune.set}")
+        tune_records = [r for result in tuned for r in result["episodes"]]
+        tuning = {"set": nav.tune.set, **tune(tune_records, settings, map_sources)}
+        dwa = settings[tuning["chosen"]]
+        write_csv(episodes_file.with_name("tuning.csv"), ("setting", *CSV_COLUMNS),
+                  [[r["setting"], *row] for r, row in zip(tune_records,
+                                                          csv_rows(tune_records),
+                                                          strict=True)])
+        print(tuning_table(tuning), end="")
+        print(f"navigate: chose reject_below {dwa.reject_below:g}, risk_gain "
+              f"{dwa.risk_gain:g} on {len(tune_records)} {nav.tune.set} episodes", flush=True)
+    results = walk(heightmap_files, nav.sources, maps_dir, calibrations, nav, [dwa], robot,
+                   end, "navigate")
     elapsed = time.perf_counter() - started
     records = [r for result in results for r in result["episodes"]]
     per_source = {s: metrics([r for r in records if r["source"] == s]) for s in nav.sources}
@@ -319,7 +417,9 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                    for a, b in pairs_to_compare(nav.sources, NONE)] if records else []
     summary = {"terrain_set": nav.terrain_set, "terrains": len(results),
                "episodes_per_source": per_source[nav.sources[0]]["episodes"],
-               "sources": per_source, "comparisons": comparisons, "wall_s": round(elapsed, 1)}
+               "planner": {"reject_below": dwa.reject_below, "risk_gain": dwa.risk_gain},
+               "tuning": tuning, "sources": per_source, "comparisons": comparisons,
+               "wall_s": round(elapsed, 1)}
     write_csv(episodes_file, CSV_COLUMNS, csv_rows(records))
     write_json(summary_file, summary)
     write_text(table_file, report_text(summary))
@@ -348,7 +448,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     print(table(summary), end="")
     print(comparison_table(comparisons), end="")
     print(f"navigate: {len(records)} episodes on {len(results)} terrains in {elapsed:.0f} s "
-          f"wall -> {summary_file}")
+          f"wall (tuning included) -> {summary_file}")
     return summary
 
 
