@@ -53,8 +53,8 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     (repo_copy / "params.yaml").write_text(tiny_pipeline_params(repo_copy))
     first = dvc("repro")
     stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved", "experiment",
-              "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "maps", "compare",
-              "navigate")
+              "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "calibrate", "maps",
+              "compare", "navigate")
     for stage in stages:
         assert f"Running stage '{stage}'" in first, stage
     for model in ("baseline", "improved"):
@@ -66,8 +66,9 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     for name in ("geometric", "baseline", "improved"):
         test = workspace[f"reports/metrics/{name}.json"]["data"]
         assert {"accuracy", "balanced_accuracy", "auc", "fpr"} <= set(test), name
-    test_terrains = sorted(p.stem for p in (repo_copy / "data/terrains/test").glob("*.npz"))
-    assert sorted(p.stem for p in (repo_copy / "reports/maps").glob("*.png")) == test_terrains
+    mapped = sorted(p.stem for name in ("test", "val")  # val: its episodes tune the planner
+                    for p in (repo_copy / f"data/terrains/{name}").glob("*.npz"))
+    assert sorted(p.stem for p in (repo_copy / "reports/maps").glob("*.png")) == mapped
     report = (repo_copy / "reports/comparison.md").read_text()
     # the paper's setup as configured, then our baseline's, from its checkpoint's record:
     # trained on the tiny train60 (4 terrains), as its row's cell baseline-tiny is
