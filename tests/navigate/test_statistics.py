@@ -77,5 +77,5 @@ def test_compare_pairs_episodes_by_terrain_and_index():
 def test_pairs_to_compare():
     assert pairs_to_compare(["none", "geometric", "baseline", "improved"]) == [
         ("geometric", "none"), ("baseline", "none"), ("improved", "none"),
-        ("improved", "baseline")]
+        ("improved", "geometric"), ("improved", "baseline")]
     assert pairs_to_compare(["geometric"]) == []

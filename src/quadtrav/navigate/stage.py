@@ -24,7 +24,7 @@ guide's improvisations), ``reports/navigation.json`` (DVC metrics, per source: e
 success rate with its Wilson interval, falls, stuck, timeouts, left_map, mean time to goal
 and path / straight-line ratio over the successes, SPL, guide fallbacks; and the paired
 comparisons of :mod:`quadtrav.navigate.statistics`: every source against goal-only, the
-improved CNN against the baseline), ``reports/navigation.md`` (the tables) and
+improved CNN against the geometric map and against the baseline CNN), ``reports/navigation.md`` (the tables) and
 ``reports/navigation/<terrain>.png`` (per source, its calibrated P map, and each episode's
 start, goal and path ending in a mark for its outcome). SPL (Anderson et al. 2018) is the
 mean over episodes of ``success x shortest / max(path, shortest)`` with ``shortest`` the

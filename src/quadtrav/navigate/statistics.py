@@ -126,11 +126,10 @@ def compare(records: Sequence[dict], first: str, second: str, resamples: int = 2
 
 
 def pairs_to_compare(sources: Sequence[str], none: str = "none",
-                     cnn_pair: tuple[str, str] = ("improved", "baseline")
+                     pairs: Sequence[tuple[str, str]] = (("improved", "geometric"),
+                                                         ("improved", "baseline")),
                      ) -> list[tuple[str, str]]:
-    """Every source against the goal-only ``none``, and the improved CNN against the
-    baseline, where those sources are configured."""
-    pairs = [(s, none) for s in sources if s != none] if none in sources else []
-    if all(s in sources for s in cnn_pair):
-        pairs.append(cnn_pair)
-    return pairs
+    """Every source against the goal-only ``none``, then the improved CNN against the
+    geometric map and against the baseline CNN, where those sources are configured."""
+    out = [(s, none) for s in sources if s != none] if none in sources else []
+    return out + [pair for pair in pairs if all(s in sources for s in pair)]
