@@ -24,9 +24,10 @@ guide's improvisations), ``reports/navigation.json`` (DVC metrics, per source: e
 success rate with its Wilson interval, falls, stuck, timeouts, left_map, mean time to goal
 and path / straight-line ratio over the successes, SPL, guide fallbacks; and the paired
 comparisons of :mod:`quadtrav.navigate.statistics`: every source against goal-only, the
-improved CNN against the geometric map and against the baseline CNN), ``reports/navigation.md`` (the tables) and
-``reports/navigation/<terrain>.png`` (per source, its calibrated P map, and each episode's
-start, goal and path ending in a mark for its outcome). SPL (Anderson et al. 2018) is the
+improved CNN against the geometric map and against the baseline CNN),
+``reports/navigation.md`` (the tables) and ``reports/navigation/<terrain>.png`` (per
+source, its calibrated P map, and each episode's start, goal and path ending in a mark for
+its outcome). SPL (Anderson et al. 2018) is the
 mean over episodes of ``success x shortest / max(path, shortest)`` with ``shortest`` the
 geodesic over the geometric free grid of :mod:`~quadtrav.navigate.episodes` (never
 shorter than the straight line).
