@@ -188,12 +188,18 @@ def test_unknown_key_is_named(tmp_path: Path):
             maps_dir=root / "data/maps")
 
 
-def test_guide_moves_a_blocked_goal_to_the_nearest_passable_cell():
+def pit_map(x: float, y: float, radius: float) -> tuple[TraversabilityMap, np.ndarray]:
+    """An 8 x 8 m map at 0.25 m, P = 1 but 0 within ``radius`` of (x, y); and its coords."""
     coords = 0.25 * np.arange(33)
     gx, gy = np.meshgrid(coords, coords)
-    free = np.where(np.hypot(gx - 6.0, gy - 6.0) < 0.6, 0.0, 1.0)  # the goal sits in a pit
-    trav = TraversabilityMap(np.broadcast_to(free, (4, 33, 33)), coords, coords,
-                             headings_of(4))
+    free = np.where(np.hypot(gx - x, gy - y) < radius, 0.0, 1.0)
+    return TraversabilityMap(np.broadcast_to(free, (4, 33, 33)), coords, coords,
+                             headings_of(4)), coords
+
+
+def test_guide_moves_a_blocked_goal_to_the_nearest_passable_cell():
+    trav, coords = pit_map(6.0, 6.0, 0.6)  # the goal sits in a pit
+    free = trav.prob[0]
     guide = Guide(trav, (6.0, 6.0), 0.5, 1.5)
     assert guide.stats.goal_snapped
     ny, nx = guide.shape
@@ -207,11 +213,7 @@ def test_guide_moves_a_blocked_goal_to_the_nearest_passable_cell():
 
 
 def test_guide_follows_the_nearest_cell_with_a_path_from_a_blocked_one():
-    coords = 0.25 * np.arange(33)
-    gx, gy = np.meshgrid(coords, coords)
-    free = np.where(np.hypot(gx - 2.0, gy - 2.0) < 0.5, 0.0, 1.0)  # the robot stands in a pit
-    trav = TraversabilityMap(np.broadcast_to(free, (4, 33, 33)), coords, coords,
-                             headings_of(4))
+    trav, _ = pit_map(2.0, 2.0, 0.5)  # the robot stands in a pit
     guide = Guide(trav, (7.0, 7.0), 0.5, 1.5)
     x, y = guide.waypoint(2.0, 2.0)
     assert guide.stats.snapped_periods == 1 and guide.stats.fallback_periods == 0
