@@ -6,7 +6,8 @@ is a probability: 0.8 from one source does not mean what 0.8 means from another,
 planner threshold (``dwa.reject_below``) would treat the sources differently. Each source
 gets an isotonic regression (scikit-learn's :class:`~sklearn.isotonic.IsotonicRegression`:
 the monotone step function that fits the val labels best in least squares, so it never
-reorders patches and leaves accuracy-by-ranking, e.g. ROC-AUC, as it was), kept as its
+reorders patches, though it may tie neighbours within one step, which can move ROC-AUC
+slightly), kept as its
 breakpoints so that applying it is one :func:`numpy.interp` (the same linear
 interpolation between breakpoints, clipped at the ends, as scikit-learn's ``predict``).
 
