@@ -40,12 +40,9 @@ from quadtrav.evaluate.calibration import (
 )
 from quadtrav.evaluate.config import evaluate_config
 from quadtrav.evaluate.map_stage import classifier_files, load_classifier
-from quadtrav.evaluate.stage import load_set
+from quadtrav.evaluate.stage import DATA_DIR, EVAL_DIR, MODELS_DIR, load_set
 from quadtrav.fingerprint import file_sha256
 
-DATA_DIR = Path("data/datasets")
-MODELS_DIR = Path("data/models")
-EVAL_DIR = Path("data/evaluation")
 SUMMARY_FILE = Path("reports/calibration.json")
 FIGURE_FILE = Path("reports/calibration/reliability.png")
 
