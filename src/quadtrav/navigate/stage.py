@@ -36,6 +36,7 @@ shorter than the straight line).
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
@@ -318,17 +319,11 @@ def walk(heightmap_files: list[Path], sources: list[str], maps_dir: Path,
             for f in heightmap_files for dwa in settings]
     workers = min(nav.workers or available_cores(), len(jobs))
     results = []
-    with tqdm(total=len(jobs), desc=desc, unit="terrain") as bar:
-        if workers <= 1:
-            outputs = map(_terrain, jobs)
-            for result in outputs:
-                results.append(result)
-                bar.update()
-        else:
-            with worker_pool(workers) as pool:
-                for result in pool.map(_terrain, jobs):
-                    results.append(result)
-                    bar.update()
+    with (tqdm(total=len(jobs), desc=desc, unit="terrain") as bar,
+          worker_pool(workers) if workers > 1 else nullcontext() as pool):
+        for result in (pool.map if pool is not None else map)(_terrain, jobs):
+            results.append(result)
+            bar.update()
     for index, result in enumerate(results):
         for record in result["episodes"]:
             record["setting"] = index % len(settings)
