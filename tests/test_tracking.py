@@ -39,3 +39,34 @@ def test_run_is_logged_with_stage_and_commit_tags(isolated_mlflow):
     assert stored.data.tags["git_commit"]
     assert stored.data.params == {"a.b": "1"}
     assert stored.data.metrics == {"x": 2.0}
+
+
+def test_run_lands_in_its_experiment_when_another_process_creates_it_first(
+        isolated_mlflow, monkeypatch):
+    """The race of a parallel sweep's workers, made deterministic: between this process's
+    lookup and its create, another creates the experiment. mlflow.set_experiment(name) then
+    leaves the experiment inactive and the run lands in $MLFLOW_EXPERIMENT_ID's."""
+    import mlflow
+    from mlflow.tracking import MlflowClient
+    from mlflow.tracking._tracking_service.client import TrackingServiceClient
+
+    mlflow.set_tracking_uri(isolated_mlflow)
+    elsewhere = MlflowClient().create_experiment("race-elsewhere")
+    monkeypatch.setenv("MLFLOW_EXPERIMENT_ID", elsewhere)  # as a parent's set_experiment leaves
+    real_lookup = TrackingServiceClient.get_experiment_by_name  # what every lookup calls
+    calls = []
+
+    def lookup_after_other_process_created_it(self, name):
+        calls.append(name)
+        if len(calls) == 1:
+            MlflowClient().create_experiment(name)  # the other worker wins the race
+            return None
+        return real_lookup(self, name)
+
+    monkeypatch.setattr(TrackingServiceClient, "get_experiment_by_name",
+                        lookup_after_other_process_created_it)
+    with tracking.start_run("unit", experiment="race-target") as run:
+        pass
+    target = mlflow.get_experiment_by_name("race-target")
+    assert run.info.experiment_id == target.experiment_id != elsewhere
+    assert calls[0] == "race-target"

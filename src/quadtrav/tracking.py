@@ -47,6 +47,42 @@ def git_commit(root: Path | None = None) -> str:
     return f"{commit}-dirty" if dirty else commit
 
 
+def open_store() -> None:
+    """Open the store now, in this process, creating a new SQLite store's tables. MLflow
+    creates them on first use, and processes that do so at once (the first jobs of a
+    parallel sweep on a new workspace) race in its migrations ("duplicate column name")."""
+    from mlflow.tracking import MlflowClient
+
+    MlflowClient(tracking_uri()).search_experiments(max_results=1)
+
+
+def experiment_id_for(name: str) -> str:
+    """The id of the MLflow experiment ``name`` on the current store, created if missing.
+
+    Safe when several processes (a parallel sweep's workers) ask at once: the one that loses
+    the race to create it reads the winner's. ``mlflow.set_experiment(name)`` is not: on that
+    race it returns without making the experiment active, so the loser's run lands in
+    whatever experiment ``$MLFLOW_EXPERIMENT_ID`` names (set by any earlier
+    ``set_experiment`` in a parent process) or the store's Default.
+    """
+    from mlflow.exceptions import MlflowException
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient()
+    found = client.get_experiment_by_name(name)
+    if found is not None:
+        return found.experiment_id
+    try:
+        return client.create_experiment(name)
+    except MlflowException as error:
+        if error.error_code != "RESOURCE_ALREADY_EXISTS":
+            raise
+    found = client.get_experiment_by_name(name)
+    if found is None:
+        raise MlflowException(f"MLflow experiment {name!r}: neither created nor found")
+    return found.experiment_id
+
+
 @contextlib.contextmanager
 def start_run(
     stage: str,
@@ -60,12 +96,14 @@ def start_run(
     import mlflow
 
     mlflow.set_tracking_uri(tracking_uri())
-    mlflow.set_experiment(experiment)
+    experiment_id = experiment_id_for(experiment)
+    mlflow.set_experiment(experiment_id=experiment_id)
     all_tags = {"stage": stage, "git_commit": git_commit()}
     if os.environ.get("DVC_EXP_NAME"):
         all_tags["dvc_experiment"] = os.environ["DVC_EXP_NAME"]
     all_tags.update(tags or {})
-    with mlflow.start_run(run_name=run_name or stage, tags=all_tags) as run:
+    with mlflow.start_run(experiment_id=experiment_id, run_name=run_name or stage,
+                          tags=all_tags) as run:
         if params:
             log_params(params)
         yield run

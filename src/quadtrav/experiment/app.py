@@ -66,5 +66,8 @@ def job(cfg: DictConfig) -> float:
 def main() -> None:
     import hydra
 
+    from quadtrav import tracking
+
+    tracking.open_store()  # before a parallel launcher's workers would race to create it
     conf_dir = project_root() / CONF_DIR
     hydra.main(version_base="1.3", config_path=str(conf_dir), config_name=CONF_NAME)(job)()
