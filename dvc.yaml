@@ -117,33 +117,28 @@ stages:
   train:
     foreach: [baseline, improved]
     do:
-      cmd: python -m quadtrav.train --model ${item}
+      cmd: python -m quadtrav.train.stage --model ${item}  # not quadtrav.train: its Hydra app is another closure
       deps:
         - data/datasets
         - src/quadtrav/__init__.py
         - src/quadtrav/atomic.py
         - src/quadtrav/config.py
         - src/quadtrav/errors.py
-        - src/quadtrav/figures.py
         - src/quadtrav/fingerprint.py
         - src/quadtrav/npz.py
         - src/quadtrav/paths.py
         - src/quadtrav/tracking.py
         - src/quadtrav/dataset/__init__.py
-        - src/quadtrav/dataset/config.py
         - src/quadtrav/dataset/records.py
-        - src/quadtrav/evaluate/__init__.py
-        - src/quadtrav/evaluate/classifiers.py
-        - src/quadtrav/evaluate/config.py
-        - src/quadtrav/evaluate/figures.py
-        - src/quadtrav/evaluate/geometric.py
-        - src/quadtrav/evaluate/metrics.py
-        - src/quadtrav/evaluate/stage.py
-        - src/quadtrav/experiment/__init__.py
-        - src/quadtrav/experiment/app.py
-        - src/quadtrav/experiment/config.py
-        - src/quadtrav/experiment/run.py
-        - src/quadtrav/train
+        - src/quadtrav/train/__init__.py
+        - src/quadtrav/train/callbacks.py
+        - src/quadtrav/train/checkpoint.py
+        - src/quadtrav/train/config.py
+        - src/quadtrav/train/data.py
+        - src/quadtrav/train/model.py
+        - src/quadtrav/train/module.py
+        - src/quadtrav/train/patches.py
+        - src/quadtrav/train/stage.py
       params:
         - models.${item}
         - train

@@ -70,3 +70,19 @@ def test_run_lands_in_its_experiment_when_another_process_creates_it_first(
     target = mlflow.get_experiment_by_name("race-target")
     assert run.info.experiment_id == target.experiment_id != elsewhere
     assert calls[0] == "race-target"
+
+
+def test_a_run_opened_after_the_work_starts_when_the_work_did(isolated_mlflow):
+    import time
+
+    import mlflow
+
+    began = time.time() - 120.0  # a stage that worked two minutes before it logged
+    with tracking.start_run("unit", run_name="late", tags={"k": "v"}, started=began) as run:
+        mlflow.log_metric("x", 1.0)
+    stored = mlflow.get_run(run.info.run_id)
+    assert abs(stored.info.start_time / 1000 - began) < 0.01
+    assert stored.info.end_time / 1000 - began >= 120.0
+    assert stored.info.run_name == "late" and stored.info.status == "FINISHED"
+    assert stored.data.tags["stage"] == "unit" and stored.data.tags["k"] == "v"
+    assert stored.data.metrics == {"x": 1.0}

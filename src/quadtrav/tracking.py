@@ -90,10 +90,16 @@ def start_run(
     params: Mapping[str, Any] | None = None,
     tags: Mapping[str, str] | None = None,
     experiment: str = DEFAULT_EXPERIMENT,
+    started: float | None = None,
 ) -> Iterator[Any]:
     """Open an MLflow run for ``stage`` on the project's store, tagged with the stage, the
-    git commit and (inside ``dvc exp run``) the DVC experiment name."""
+    git commit and (inside ``dvc exp run``) the DVC experiment name.
+
+    ``started`` (seconds since the epoch, ``time.time()``) is the run's start time when the
+    run is opened after the work it records: a stage that logs once at its end passes the
+    time it began, so the run's duration in the MLflow UI is the stage's wall time."""
     import mlflow
+    from mlflow.tracking import MlflowClient
 
     mlflow.set_tracking_uri(tracking_uri())
     experiment_id = experiment_id_for(experiment)
@@ -102,8 +108,14 @@ def start_run(
     if os.environ.get("DVC_EXP_NAME"):
         all_tags["dvc_experiment"] = os.environ["DVC_EXP_NAME"]
     all_tags.update(tags or {})
-    with mlflow.start_run(experiment_id=experiment_id, run_name=run_name or stage,
-                          tags=all_tags) as run:
+    if started is None:
+        opened = mlflow.start_run(experiment_id=experiment_id, run_name=run_name or stage,
+                                  tags=all_tags)
+    else:
+        created = MlflowClient().create_run(experiment_id, start_time=int(started * 1000),
+                                            tags=all_tags, run_name=run_name or stage)
+        opened = mlflow.start_run(run_id=created.info.run_id)
+    with opened as run:
         if params:
             log_params(params)
         yield run

@@ -10,6 +10,7 @@ import itertools
 import json
 import shutil
 import statistics
+import time
 from pathlib import Path
 
 import numpy as np
@@ -252,6 +253,24 @@ def test_evaluate_names_a_missing_checkpoint_and_its_stage(project, tmp_path):
     assert not any(tmp_path.glob("*/*"))  # nothing written
 
 
+def latest_stage_run(stage: str):
+    """The newest MLflow run of ``stage`` in the project's experiment."""
+    import mlflow
+
+    runs = mlflow.search_runs(experiment_names=["quadtrav"], output_format="list",
+                              filter_string=f"tags.stage = '{stage}'",
+                              order_by=["attributes.start_time DESC"], max_results=1)
+    assert runs, f"no MLflow run of stage {stage}"
+    return runs[0]
+
+
+def assert_run_spans(run, began: float, ended: float) -> None:
+    """The run started when the stage did and lasted as long (seconds since the epoch)."""
+    start, end = run.info.start_time / 1000, run.info.end_time / 1000
+    assert began - 0.01 <= start <= began + 0.5 and end <= ended + 0.01
+    assert end - start >= 0.9 * (ended - began) - 0.05
+
+
 # --- maps -------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -281,6 +300,16 @@ def test_maps_cover_every_terrain_and_classifier(mapped, project):
     flat = TraversabilityMap.load("data/maps/improved/hills_000.npz")
     step = TraversabilityMap.load("data/maps/improved/steps_001.npz")
     assert step.traversable_share() < flat.traversable_share()
+
+
+def test_maps_stage_run_spans_the_stage(mapped, project, isolated_mlflow):
+    began = time.time()
+    map_stage.run()  # every map kept: the figures are the work
+    ended = time.time()
+    run = latest_stage_run("maps")
+    assert_run_spans(run, began, ended)
+    assert run.data.metrics["kept"] == len(CLASSIFIERS) * len(MAPPED)
+    assert run.data.metrics["computed"] == 0
 
 
 def test_maps_are_kept_until_a_setting_changes(mapped, project, monkeypatch, tmp_path):
@@ -355,6 +384,18 @@ def test_compare_report_has_the_papers_rows_every_cell_and_every_effect(compared
         assert any(line.startswith(f"| {factor} | {low} → {high} |") for line in effect_rows), \
             (factor, low, high, effect_rows)
     assert Path("reports/comparison.png").stat().st_size > 0
+
+
+def test_compare_stage_run_spans_the_stage_and_holds_each_cell(compared, project,
+                                                                isolated_mlflow):
+    began = time.time()
+    result = compare.run()
+    ended = time.time()
+    run = latest_stage_run("compare")
+    assert_run_spans(run, began, ended)
+    for cell in CELLS:
+        assert run.data.metrics[f"{cell}.accuracy_mean"] == pytest.approx(
+            result["cells"][cell]["mean"]["accuracy"])
 
 
 def test_compare_summary_is_the_mean_over_the_cached_seeds(compared, project):

@@ -144,6 +144,7 @@ def repeatability_report(names: list[str], per_terrain: dict[str, dict]) -> dict
 def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         rollout_dir: Path = ROLLOUT_DIR, out_dir: Path = OUT_DIR,
         metrics_file: Path = METRICS_FILE, figure_file: Path = FIGURE_FILE) -> dict:
+    began = time.time()  # the stage's start, and its MLflow run's
     loaded = load_params(params, overrides)
     cfg = section(loaded, "dataset", DatasetConfig, where=params)
     if cfg.balance not in ("none", "undersample"):
@@ -211,7 +212,8 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     save_png(rules_figure(report["label_rules"]), figure_file.parent / "label_rules.png")
     seconds = time.perf_counter() - started
 
-    with tracking.start_run("dataset", params=flatten({"dataset": asdict(cfg)})):
+    with tracking.start_run("dataset", params=flatten({"dataset": asdict(cfg)}),
+                            started=began):
         import mlflow
 
         mlflow.log_metrics(flatten({"calibration": {k: v for k, v in calibration.items()

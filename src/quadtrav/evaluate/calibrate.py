@@ -20,6 +20,7 @@ calibrated), and logs the figures to an MLflow run ``calibrate``.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -95,6 +96,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         calibration_file: Path = CALIBRATION_FILE, summary_file: Path = SUMMARY_FILE,
         figure_file: Path = FIGURE_FILE) -> dict[str, Any]:
     """Fit every calibration, write the outputs, return the summary."""
+    began = time.time()  # the stage's start, and its MLflow run's
     from quadtrav.figures import save_png
 
     loaded = load_params(params, list(overrides or []))
@@ -138,7 +140,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     write_json(summary_file, summary)
     save_png(reliability_figure(raw_bins, calibrated_bins, evaluate.test_set), figure_file)
     with tracking.start_run("calibrate", params=flatten({"calibration": {"set": cfg.set,
-                                                                         "bins": cfg.bins}})):
+                                                                         "bins": cfg.bins}}),
+                            started=began):
         import mlflow
 
         mlflow.log_metrics({f"{name}.{key}": float(value)

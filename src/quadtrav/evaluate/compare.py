@@ -28,12 +28,14 @@ from __future__ import annotations
 import itertools
 import json
 import statistics
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig
 
+from quadtrav import tracking
 from quadtrav.ablation.config import AblationConfig, CellConfig, ablation_config
 from quadtrav.atomic import write_json, write_text
 from quadtrav.config import load_params, run_stage
@@ -246,6 +248,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         data_dir: Path = DATA_DIR, metrics_dir: Path = METRICS_DIR,
         ablation_dir: Path = ABLATION_DIR, cache_dir: Path = CACHE_DIR, report: Path = REPORT,
         figure: Path = FIGURE, summary_file: Path = SUMMARY) -> dict[str, Any]:
+    began = time.time()  # the stage's start, and its MLflow run's
     loaded = load_params(params, list(overrides or []))
     cfg = evaluate_config(loaded, params)
     ablation = ablation_config(loaded, params)
@@ -280,6 +283,17 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     save_png(comparison_figure(ablation.cells, per_seed, cfg.paper, headline, differs), figure)
     write_text(report, text)
     write_json(summary_file, {"cells": summary, "effects": found})
+    with tracking.start_run("compare", params={"test_set": cfg.test_set,
+                                               "seeds": ",".join(map(str, ablation.seeds))},
+                            started=began):
+        import mlflow
+
+        mlflow.log_metrics({f"{cell}.{key}": value for cell, row in summary.items()
+                            for key, value in (("accuracy_mean", row["mean"]["accuracy"]),
+                                               ("accuracy_std", row["std"]["accuracy"]))
+                            if _defined(value)})
+        for path in (report, figure, summary_file):
+            mlflow.log_artifact(str(path))
     print(f"compare: wrote {report}, {figure} and {summary_file}")
     return {"cells": summary, "effects": found}
 

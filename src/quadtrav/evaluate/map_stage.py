@@ -28,7 +28,8 @@ from typing import Any
 
 from tqdm import tqdm
 
-from quadtrav.config import as_dict, load_params, run_stage, section
+from quadtrav import tracking
+from quadtrav.config import as_dict, flatten, load_params, run_stage, section
 from quadtrav.dataset.config import DatasetConfig, PatchConfig
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import MapsConfig, evaluate_config
@@ -127,6 +128,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         terrains_dir: Path = TERRAINS_DIR, data_dir: Path = DATA_DIR,
         models_dir: Path = MODELS_DIR, eval_dir: Path = EVAL_DIR, maps_dir: Path = MAPS_DIR,
         figures_dir: Path = FIGURES_DIR) -> dict[str, Any]:
+    began = time.time()  # the stage's start, and its MLflow run's
     loaded = load_params(params, list(overrides or []))
     cfg = evaluate_config(loaded, params)
     patch = section(loaded, "dataset", DatasetConfig, params).patch
@@ -177,9 +179,18 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         save_png(map_figure(heightmap, maps, truth), figures_dir / f"{heightmap_file.stem}.png",
                  dpi=80)
     removed = remove_stale(maps_dir, files, heightmap_files)
+    seconds = time.perf_counter() - started
+    with tracking.start_run("maps", params=flatten({"maps": as_dict(cfg.maps),
+                                                    "sets": ",".join(sets)}), started=began):
+        import mlflow
+
+        mlflow.log_metrics({"computed": computed, "kept": kept, "removed": removed,
+                            "terrains": len(heightmap_files), "map_seconds": seconds})
+        mlflow.log_metrics({f"{name}.traversable_share_mean":
+                            sum(shares.values()) / len(shares)
+                            for name, shares in summary.items()})
     tqdm.write(f"maps: {computed} computed, {kept} kept, {removed} stale removed; "
-               f"{len(heightmap_files)} terrains x {len(files)} classifiers in "
-               f"{time.perf_counter() - started:.0f} s")
+               f"{len(heightmap_files)} terrains x {len(files)} classifiers in {seconds:.0f} s")
     return summary
 
 

@@ -28,6 +28,7 @@ computed, each atomically.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -178,6 +179,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         data_dir: Path = DATA_DIR, models_dir: Path = MODELS_DIR, eval_dir: Path = EVAL_DIR,
         metrics_dir: Path = METRICS_DIR, figures_dir: Path = FIGURES_DIR,
         per_terrain_dir: Path = PER_TERRAIN_DIR) -> dict[str, dict[str, Any]]:
+    began = time.time()  # the stage's start, and its MLflow run's
     loaded = load_params(params, list(overrides or []))
     cfg = evaluate_config(loaded, params)
     patch = section(loaded, "dataset", DatasetConfig, params).patch
@@ -228,16 +230,17 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         write_json(metrics_dir / f"{name}.json", row)
     save_png(family_figure({name: row["per_family"] for name, row in results.items()}),
              figures_dir / "per_family.png")
-    log_to_mlflow(results, cfg, models_dir, metrics_dir, figures_dir, per_terrain_dir,
+    log_to_mlflow(results, cfg, models_dir, metrics_dir, figures_dir, per_terrain_dir, began,
                   geometric.to_dict())
     return results
 
 
 def log_to_mlflow(results: dict[str, dict[str, Any]], cfg: EvaluateConfig, models_dir: Path,
-                  metrics_dir: Path, figures_dir: Path, per_terrain_dir: Path,
+                  metrics_dir: Path, figures_dir: Path, per_terrain_dir: Path, began: float,
                   geometric: dict[str, Any]) -> None:
     """Test figures into each model's training run (``test_*`` metrics, the figures as
-    artifacts); the geometric baseline into a run of its own."""
+    artifacts); the geometric baseline into a run of its own, the stage's run: it starts at
+    ``began``, the stage's start (``time.time()``)."""
     import mlflow
 
     for name, row in results.items():
@@ -245,7 +248,8 @@ def log_to_mlflow(results: dict[str, dict[str, Any]], cfg: EvaluateConfig, model
             opened = tracking.start_run("evaluate", run_name="evaluate-geometric",
                                         params={f"geometric.{k}": v
                                                 for k, v in geometric.items()},
-                                        tags={"model": GEOMETRIC, "test_set": cfg.test_set})
+                                        tags={"model": GEOMETRIC, "test_set": cfg.test_set},
+                                        started=began)
         else:
             opened = tracking.resume_run(models_dir / name / "run.json")
         with opened as mlflow_run:

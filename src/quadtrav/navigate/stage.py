@@ -375,6 +375,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         calibration_file: Path = CALIBRATION_FILE) -> dict[str, Any]:
     """Choose the planner's settings on ``navigate.tune.set``, run every test episode with
     them; write the reports; return the summary."""
+    began = time.time()  # the stage's start, and its MLflow run's
     from quadtrav.figures import save_png
     from quadtrav.rollouts.stage import robot_config
 
@@ -429,7 +430,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         if stale not in figures:
             stale.unlink()
     with tracking.start_run("navigate", params=flatten({"navigate": asdict(nav),
-                                                         "dwa": asdict(dwa)})):
+                                                         "dwa": asdict(dwa)}),
+                            started=began):
         import mlflow
 
         mlflow.log_metrics({f"{source}.{key}": float(value)

@@ -172,6 +172,7 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         out_dir: Path = OUT_DIR, summary_file: Path = SUMMARY_FILE,
         figure_dir: Path = FIGURE_DIR) -> dict:
     """Walk every terrain not already done; write the summary; return it."""
+    began = time.time()  # the stage's start, and its MLflow run's
     loaded = load_params(params, overrides)
     cfg = section(loaded, "rollouts", RolloutsConfig, where=params)
     robot = robot_config(loaded, params)
@@ -214,7 +215,8 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     write_json(summary_file, summary)
     figures = draw_figures(members, files, out_dir, figure_dir)
     with tracking.start_run("rollouts", params=flatten({"rollouts": asdict(cfg),
-                                                         "robot": robot.to_dict()})):
+                                                         "robot": robot.to_dict()}),
+                            started=began):
         import mlflow
 
         mlflow.log_metrics(flatten({k: v for k, v in summary.items() if k != "sets"}))

@@ -38,6 +38,7 @@ INDEX_FILE = "index.json"
 def run(params: Path, overrides: list[str], out_dir: Path = OUT_DIR,
         figure_dir: Path = FIGURE_DIR, metrics_file: Path = METRICS_FILE) -> dict:
     """Generate all sets; return the index that was written."""
+    began = time.time()  # the stage's start, and its MLflow run's
     cfg = section(load_params(params, overrides), "terrain", TerrainConfig, where=params)
     catalog = validate(cfg, str(params))
     sets = plan(cfg)
@@ -84,7 +85,8 @@ def run(params: Path, overrides: list[str], out_dir: Path = OUT_DIR,
     }
     write_json(metrics_file, summary)
 
-    with tracking.start_run("terrain", params=flatten({"terrain": as_dict(cfg)})):
+    with tracking.start_run("terrain", params=flatten({"terrain": as_dict(cfg)}),
+                            started=began):
         import mlflow
 
         mlflow.log_metrics({"generate_seconds": generate_seconds, "unique_maps": len(unique)})

@@ -213,3 +213,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--model", required=True, help="a key of models: in params.yaml")
     args = parser.parse_args(argv)
     run_main(lambda: run(args.model, args.params, args.overrides))
+
+
+if __name__ == "__main__":  # the train stage's dvc.yaml command: only this module's closure
+    main()
