@@ -155,6 +155,7 @@ stages:
   experiment:   # the experiment workflow: dvc exp run -S model=... -S optimizer=...
     cmd: python -m quadtrav.experiment
     deps:
+      - data/ablation   # a cell's seed trained from the same config is reused, not retrained
       - data/datasets
       - src/quadtrav/__init__.py
       - src/quadtrav/atomic.py
@@ -165,6 +166,9 @@ stages:
       - src/quadtrav/npz.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
+      - src/quadtrav/ablation/__init__.py
+      - src/quadtrav/ablation/config.py
+      - src/quadtrav/ablation/stage.py
       - src/quadtrav/dataset/__init__.py
       - src/quadtrav/dataset/config.py
       - src/quadtrav/dataset/records.py

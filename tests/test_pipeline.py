@@ -88,11 +88,12 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     cfg.models.improved.dropout = 0.25
     (repo_copy / "params.yaml").write_text(params_text(cfg))
     second = dvc("repro")
+    # the experiment follows the ablation grid too: it reuses a cell's seed trained from its
+    # own config (quadtrav.experiment.run.ablation_seed_for)
     for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare",
-                  "navigate"):
+                  "navigate", "experiment"):
         assert f"Running stage '{stage}'" in second, stage
-    for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny",
-                  "experiment"):
+    for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny"):
         assert f"Running stage '{stage}'" not in second, stage
     as_conf_profile(repo_copy)
     subprocess.run(["git", "add", "-A"], cwd=repo_copy, check=True)

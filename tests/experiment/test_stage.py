@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
+import pytest
 from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
 from quadtrav import tracking
-from quadtrav.config import compose
+from quadtrav.config import compose, load_config
 from quadtrav.experiment.config import training_config
 from quadtrav.experiment.run import model_label
 
@@ -79,3 +81,66 @@ def test_config_mistakes_are_one_line(exp_project: Path):
     (exp_project / "params.yaml").write_text(OmegaConf.to_yaml(cfg))
     assert_one_line_error(run_module("quadtrav.experiment", cwd=exp_project),
                           "experiment.seeed", "unknown key")
+
+
+def matching_cell_params(project: Path) -> None:
+    """An ablation grid whose one cell, seed 0, is what the experiment trains: the top-level
+    model (the baseline) with the top-level optimizer (adam), under the same budget."""
+    cfg = OmegaConf.load(project / "params.yaml")
+    cfg.ablation.merge_with({"seeds": [0], "max_samples": cfg.experiment.max_samples,
+                             "epoch_samples": cfg.experiment.epoch_samples,
+                             "patience": cfg.experiment.patience})
+    cfg.ablation.cells = {"same": {"model": "baseline", "train_set": "train12",
+                                   "optimizer": "adam"}}
+    (project / "params.yaml").write_text(OmegaConf.to_yaml(cfg))
+
+
+@pytest.mark.slow
+def test_an_experiment_the_ablation_trained_is_reused_not_trained_again(
+        exp_project: Path, isolated_mlflow, monkeypatch):
+    from quadtrav.ablation import stage as ablation_stage
+    from quadtrav.experiment import stage as experiment_stage
+    from quadtrav.experiment.run import ablation_seed_for
+    from quadtrav.train import stage as train_stage
+
+    monkeypatch.chdir(exp_project)
+    matching_cell_params(exp_project)
+    ablation_stage.run("same")
+    seed_dir = exp_project / "data/ablation/same/s0"
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("trained what the ablation grid had trained")
+
+    monkeypatch.setattr(train_stage, "train_model", no_training)
+    result = experiment_stage.run()
+    assert (exp_project / "data/experiment/best.ckpt").read_bytes() == \
+        (seed_dir / "best.ckpt").read_bytes()
+    seed_metrics = json.loads((exp_project / "data/ablation/same/s0.json").read_text())
+    assert result["best_val_acc"] == seed_metrics["best_val_acc"]
+    assert 0.0 <= result["test_accuracy"] <= 1.0
+    assert (exp_project / "reports/experiment_curves.csv").read_text() == \
+        (exp_project / "data/ablation/same/s0_curves.csv").read_text()
+    run = MlflowClient(tracking_uri=isolated_mlflow).get_run(
+        json.loads((exp_project / "data/experiment/run.json").read_text())["run_id"])
+    assert run.data.tags["reused_from"] == "ablation same s0"
+    assert run.data.tags["reused_run_id"] == json.loads((seed_dir / "run.json").read_text())[
+        "run_id"] != run.info.run_id
+    assert run.data.metrics["test_accuracy"] == result["test_accuracy"]
+
+    # anything that changes what would be learned finds no seed to reuse
+    cfg, _ = load_config(exp_project / "params.yaml", [])
+    data, ablation = Path("data/datasets"), Path("data/ablation")  # as the stages name them
+    assert ablation_seed_for(training_config(cfg)[0], data, ablation) is not None
+    cfg.experiment.num_threads = 3  # speed only
+    assert ablation_seed_for(training_config(cfg)[0], data, ablation) is not None
+    for key, value in (("seed", 1), ("max_samples", 1600)):
+        changed = copy.deepcopy(cfg)
+        changed.experiment[key] = value
+        assert ablation_seed_for(training_config(changed)[0], data, ablation) is None, key
+    changed = copy.deepcopy(cfg)
+    changed.optimizer.lr = 0.5
+    assert ablation_seed_for(training_config(changed)[0], data, ablation) is None
+    assert ablation_seed_for(training_config(cfg)[0], data, ablation) is not None  # untouched
+    with open(data / "val.npz", "ab") as handle:  # other validation data
+        handle.write(b"\0")
+    assert ablation_seed_for(training_config(cfg)[0], data, ablation) is None

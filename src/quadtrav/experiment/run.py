@@ -10,10 +10,17 @@ compares with its cells), everything else as ``train`` has it. It is chosen on
 One MLflow run per experiment, tagged like every training run (model, optimizer, seed,
 train_set, dataset_hash, git commit; ``dvc_experiment`` inside ``dvc exp run``) plus
 ``experiment`` and ``filters``, holding the test figures as ``test_*`` metrics.
+
+No model is trained twice: when an ablation cell's seed was trained from exactly what the
+experiment would train from (:func:`ablation_seed_for`), the ``experiment`` stage takes
+its checkpoint, metrics and curves instead of training again (its run is tagged
+``reused_from``), and scores it. At the default config that is ``improved-train60-adam``'s
+seed 0.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -44,17 +51,95 @@ def _identity(model: DictConfig) -> dict[str, Any]:
     return fields
 
 
+NOT_RESULTS = ("num_threads",)
+"""``train`` settings that change how fast a run trains, not what it learns (torch's CPU
+threads may reorder float sums, so weights agree to rounding, not bit for bit)."""
+
+
+def ablation_seed_for(training: DictConfig, data_dir: Path, ablation_dir: Path
+                      ) -> tuple[str, Path] | None:
+    """The ablation seed (its cell's name and ``s<seed>`` path stem) that was trained from
+    what ``training`` (:func:`~quadtrav.experiment.config.training_config`) trains from:
+    the same model section and trainer settings (but :data:`NOT_RESULTS`), training and
+    validation files and ablation code, as its ``s<seed>.config.json`` records; None if
+    no seed was, or its checkpoint or metrics are missing."""
+    from quadtrav.ablation.stage import fingerprint
+
+    def comparable(record: dict[str, Any]) -> dict[str, Any]:
+        train = {k: v for k, v in record.get("train", {}).items() if k not in NOT_RESULTS}
+        return {**record, "train": train}
+
+    wanted = comparable(fingerprint(training, MODEL_KEY, data_dir))
+    for config_file in sorted(ablation_dir.glob("*/s*.config.json")):
+        stem = config_file.with_name(config_file.name.removesuffix(".config.json"))
+        if not ((stem / "best.ckpt").is_file() and stem.with_suffix(".json").is_file()):
+            continue
+        try:
+            recorded = json.loads(config_file.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(recorded, dict) and comparable(recorded) == wanted:
+            return config_file.parent.name, stem
+    return None
+
+
+def reuse_ablation_seed(training: DictConfig, where: str | Path, cell: str, stem: Path, *,
+                        name: str, models_dir: Path, reports_dir: Path, run_label: str,
+                        tags: dict[str, str], mlflow_experiment: str) -> dict[str, Any]:
+    """What :func:`quadtrav.train.stage.train_model` would write under ``name``, taken from
+    the ablation seed at ``stem`` (``data/ablation/<cell>/s<seed>``), in an MLflow run of its
+    own that names the seed's run; returns the seed's training metrics."""
+    import shutil
+
+    from quadtrav.atomic import atomic_open
+    from quadtrav.config import flatten
+
+    out = models_dir / name
+    for source, target in ((stem / "best.ckpt", out / "best.ckpt"),
+                           (stem.with_name(f"{stem.name}_curves.csv"),
+                            reports_dir / f"{name}_curves.csv")):
+        with open(source, "rb") as src, atomic_open(target) as dst:
+            shutil.copyfileobj(src, dst)
+    metrics = json.loads(stem.with_suffix(".json").read_text())
+    try:
+        seed_run = json.loads((stem / "run.json").read_text())["run_id"]
+    except (OSError, ValueError, KeyError):
+        seed_run = "unknown"
+    resolved = OmegaConf.to_container(training, resolve=True)
+    assert isinstance(resolved, dict)
+    model = model_config(training, MODEL_KEY, where)
+    all_tags = {"model": tags.get("model", MODEL_KEY), "optimizer": model.optimizer.name,
+                "seed": str(training.train.seed), "train_set": model.train_set,
+                "val_set": str(training.train.val_set),
+                "reused_from": f"ablation {cell} {stem.name}", "reused_run_id": seed_run,
+                **tags}
+    with tracking.start_run("train", run_name=run_label, params=flatten(resolved),
+                            tags=all_tags, experiment=mlflow_experiment) as mlflow_run:
+        import mlflow
+
+        mlflow.log_metrics({key: float(value) for key, value in metrics.items()
+                            if isinstance(value, (int, float))})
+    write_json(out / "run.json", {"run_id": mlflow_run.info.run_id})
+    write_json(reports_dir / f"{name}.json", metrics)
+    print(f"experiment: trained before as ablation {cell} {stem.name} ({stem}): reused, "
+          f"best val acc {metrics['best_val_acc']:.4f}", flush=True)
+    return metrics
+
+
 def run_experiment(cfg: DictConfig, where: str | Path, source: str, *, name: str,
                    models_dir: Path, reports_dir: Path, run_label: str | None = None,
                    tags: dict[str, str] | None = None,
                    mlflow_experiment: str = tracking.DEFAULT_EXPERIMENT,
-                   data_dir: Path | None = None) -> dict[str, Any]:
+                   data_dir: Path | None = None,
+                   ablation_dir: Path | None = None) -> dict[str, Any]:
     """Train and score the experiment; return (and write to ``<reports_dir>/<name>.json``)
     the training metrics and the ``test_*`` figures.
 
     Writes what :func:`quadtrav.train.stage.train_model` writes under ``name``: the
     checkpoint ``<models_dir>/<name>/best.ckpt`` with ``run.json``, and the curves
-    ``<reports_dir>/<name>_curves.csv``.
+    ``<reports_dir>/<name>_curves.csv``. With ``ablation_dir`` (the ``experiment`` stage's
+    ``data/ablation``), a seed trained there from the same config is reused instead
+    (:func:`ablation_seed_for`).
     """
     from quadtrav.evaluate.config import evaluate_config
     from quadtrav.train.stage import DATA_DIR, train_model
@@ -70,11 +155,18 @@ def run_experiment(cfg: DictConfig, where: str | Path, source: str, *, name: str
     eval_set = load_set(eval_file)  # fails now, not after training, when it is missing
     all_tags = {"model": label, "experiment": "1",
                 "filters": "-".join(str(f) for f in model.filters), **(tags or {})}
-    metrics = train_model(
-        training, MODEL_KEY, where, source, name=name, data_dir=data_dir,
-        run_label=run_label or f"experiment-{label}-{model.optimizer.name}-s{experiment.seed}",
-        extra_tags=all_tags, models_dir=models_dir, reports_dir=reports_dir,
-        experiment=mlflow_experiment)
+    run_label = run_label or f"experiment-{label}-{model.optimizer.name}-s{experiment.seed}"
+    trained = ablation_seed_for(training, data_dir, ablation_dir) if ablation_dir else None
+    if trained is not None:
+        metrics = reuse_ablation_seed(training, where, *trained, name=name,
+                                      models_dir=models_dir, reports_dir=reports_dir,
+                                      run_label=run_label, tags=all_tags,
+                                      mlflow_experiment=mlflow_experiment)
+    else:
+        metrics = train_model(
+            training, MODEL_KEY, where, source, name=name, data_dir=data_dir,
+            run_label=run_label, extra_tags=all_tags, models_dir=models_dir,
+            reports_dir=reports_dir, experiment=mlflow_experiment)
 
     from quadtrav.evaluate.classifiers import CNNClassifier
     from quadtrav.evaluate.metrics import classification_metrics
