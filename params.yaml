@@ -185,7 +185,7 @@ models:
     pool_size: 2
     dense: 128
     dropout: 0.5
-train: {seed: 0, max_samples: 1750000, epoch_samples: 0, max_epochs: 100, patience: 5,
+train: {seed: 0, max_samples: 1750000, epoch_samples: 0, max_epochs: 100, patience: 2,
   batch_size: 256, val_set: val, num_workers: 0, accelerator: auto, deterministic: true,
   num_threads: 2, progress_bar: true, target: hard}
 optimizers:

@@ -12,7 +12,14 @@ seed: 0
 max_samples: 1750000
 epoch_samples: 0       # samples per epoch; 0 = one full pass over the training set
 max_epochs: 100        # a cap; the sample budget above sets the epochs in practice
-patience: 5            # epochs without a better val accuracy before stopping early
+# Early stopping, chosen from the measured curves (reports/train/<model>_curves.csv of the
+# run at commit a61dc5a, patience 5): val accuracy by epoch, improved on train60 84.6, 84.5,
+# 83.2, 82.6, 83.8, 82.8% (best at 1, then it overfits: train accuracy climbs 84 -> 89%);
+# baseline on train12 80.9, 78.4, 81.6, 80.7, 81.2, 79.4, 80.9, 80.0% (best at 3). No epoch
+# after the third beat an earlier best, so patience 2 stops improved after epoch 3 and the
+# baseline after 5 (was 6 and 8) with the same best epoch and, training being
+# deterministic, the same weights: about 15 of improved's 30 min saved.
+patience: 2            # epochs without a better val accuracy before stopping early
 batch_size: 256
 val_set: val           # other terrains than any training set: no patch-level split
 num_workers: 0         # batches are one indexing call; loader processes would take the cores
