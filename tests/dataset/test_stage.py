@@ -133,6 +133,17 @@ def test_missing_rollouts_are_named(project: Path):
     assert_one_line_error(result, victim.name, "no such rollout file")
 
 
+@pytest.mark.parametrize("override", ["rollouts.speed_mps=0.3", "robot.body.mass=25.0"])
+def test_rollouts_walked_otherwise_than_configured_are_named(project: Path, override: str):
+    """Labels compare each trial with a flat walk made from today's settings: a rollouts or
+    robot setting changed without rerunning the rollouts stage is one error, before the
+    slow work, naming the first file and what to run."""
+    result = run_module("quadtrav.dataset", override, cwd=project)
+    assert_one_line_error(result, "data/rollouts/train60-000-hills.npz: walked from another",
+                          "dvc repro rollouts")
+    assert not (project / "data/datasets").exists()
+
+
 def test_balanced_keeps_equal_classes_seeded():
     from quadtrav.dataset.stage import balanced
 

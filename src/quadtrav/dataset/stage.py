@@ -39,9 +39,11 @@ from quadtrav.dataset.rules import Walked, compare_rules, deciding_d
 from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
 from quadtrav.heightmap import SUFFIX, Heightmap
+from quadtrav.npz import load_npz
+from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.records import TerrainRollouts
-from quadtrav.rollouts.stage import robot_config, terrains_of
+from quadtrav.rollouts.stage import code_hash, config_hash, robot_config, terrains_of
 
 TERRAIN_DIR = Path("data/terrains")
 ROLLOUT_DIR = Path("data/rollouts")
@@ -141,6 +143,23 @@ def repeatability_report(names: list[str], per_terrain: dict[str, dict]) -> dict
                          for f in families}}
 
 
+def check_walked_as_configured(files: dict[str, Path], rollout_dir: Path, robot: RobotConfig,
+                               rollouts: RolloutsConfig) -> None:
+    """Every rollout file must have been walked from what params.yaml and src/ give now: its
+    heightmap, the robot and rollouts settings, the rollouts code (the hash the rollouts
+    stage keys its resume on, :func:`~quadtrav.rollouts.stage.config_hash`). The flat-ground
+    yardstick is walked here from today's settings, so labels of trials walked otherwise
+    would compare unlike with unlike."""
+    code = code_hash()
+    for name, heightmap_file in files.items():
+        rollout_file = rollout_dir / f"{name}{SUFFIX}"
+        _, meta = load_npz(rollout_file, "rollout file", ())
+        if meta.get("config_hash") != config_hash(heightmap_file, robot, rollouts, code):
+            raise QuadtravError(rollout_file, "walked from another heightmap, robot or "
+                                "rollouts settings or code than params.yaml and src/ give now "
+                                "(run `dvc repro rollouts`)")
+
+
 def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         rollout_dir: Path = ROLLOUT_DIR, out_dir: Path = OUT_DIR,
         metrics_file: Path = METRICS_FILE, figure_file: Path = FIGURE_FILE) -> dict:
@@ -157,6 +176,7 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         if not (rollout_dir / f"{name}{SUFFIX}").is_file():
             raise QuadtravError(rollout_dir / f"{name}{SUFFIX}",
                                 "no such rollout file (run the rollouts stage first)")
+    check_walked_as_configured(files, rollout_dir, robot, rollouts_cfg)
 
     started = time.perf_counter()
     walk = flat_walk(robot, rollouts_cfg, cfg.calibration)
