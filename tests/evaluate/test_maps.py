@@ -17,9 +17,10 @@ from quadtrav.cli import app
 from quadtrav.dataset.config import PatchConfig
 from quadtrav.dataset.patches import extract
 from quadtrav.errors import QuadtravError
+from quadtrav.evaluate import maps
 from quadtrav.evaluate.classifiers import Classifier, CNNClassifier
 from quadtrav.evaluate.map_figure import map_figure
-from quadtrav.evaluate.maps import TraversabilityMap, traversability_map
+from quadtrav.evaluate.maps import TraversabilityMap, traversability_map, traversability_maps
 from quadtrav.heightmap import Heightmap
 from quadtrav.npz import npz_bytes
 from quadtrav.train.checkpoint import save_checkpoint
@@ -76,6 +77,25 @@ def test_map_values_are_the_classifier_on_the_dataset_patch_of_that_pose(cnn, ro
     expected = cnn.predict(extract(rough, x, y, yaw, PATCH))
     np.testing.assert_allclose(tmap.prob[k, iy, ix], expected, atol=1e-6)
     assert 0.0 < tmap.prob.min() and tmap.prob.max() < 1.0
+
+
+def test_several_classifiers_share_one_cut_of_the_patches(cnn, rough, monkeypatch):
+    alone = [traversability_map(rough, c, PATCH, headings=3, stride=5, chunk=50)
+             for c in (cnn, MeanAhead())]
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(len(args[1]))
+        return extract(*args, **kwargs)
+
+    monkeypatch.setattr(maps, "extract", counted)
+    both = traversability_maps(rough, [cnn, MeanAhead()], PATCH, headings=3, stride=5,
+                               chunk=50)
+    assert sum(calls) == 3 * 9 * 9  # every pose cut once, not once per classifier
+    assert [m.classifier for m in both] == ["tiny", "mean-ahead"]
+    for one, shared in zip(alone, both, strict=True):
+        np.testing.assert_array_equal(shared.prob, one.prob)
+        assert shared.meta == one.meta
 
 
 def test_margin_keeps_cells_away_from_the_edge(cnn, rough):

@@ -320,7 +320,7 @@ def test_maps_are_kept_until_a_setting_changes(mapped, project, monkeypatch, tmp
         raise AssertionError("a map whose fingerprint matches was recomputed")
 
     with monkeypatch.context() as patch:
-        patch.setattr(map_stage, "traversability_map", fail)
+        patch.setattr(map_stage, "traversability_maps", fail)
         map_stage.run()
     assert map_files() == before
 

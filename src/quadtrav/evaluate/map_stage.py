@@ -8,7 +8,8 @@ For each heightmap of ``data/terrains/<set>/`` and each classifier (the
 geometric baseline as the ``evaluate`` stage fitted it, ``data/evaluation/geometric.json``,
 and every model of ``evaluate.models``), P(traversable) at every ``evaluate.maps.stride``-th
 cell and ``evaluate.maps.headings`` headings (:func:`quadtrav.evaluate.maps.
-traversability_map`, batched). Writes ``data/maps/<classifier>/<terrain>.npz`` (what the
+traversability_maps`: the patches cut once per terrain,
+batched, for every classifier). Writes ``data/maps/<classifier>/<terrain>.npz`` (what the
 ``navigate`` stage plans on) and ``reports/maps/<terrain>.png``: the terrain beside each
 classifier's minimum over headings, with the set's labeled rollout samples on top.
 
@@ -33,7 +34,7 @@ from quadtrav.config import as_dict, flatten, load_params, run_stage, section
 from quadtrav.dataset.config import DatasetConfig, PatchConfig
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import MapsConfig, evaluate_config
-from quadtrav.evaluate.maps import TraversabilityMap, traversability_map
+from quadtrav.evaluate.maps import TraversabilityMap, traversability_maps
 from quadtrav.evaluate.stage import (
     DATA_DIR,
     EVAL_DIR,
@@ -153,31 +154,38 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     summary: dict[str, dict[str, float]] = {}
     for heightmap_file in tqdm(heightmap_files, desc="maps", unit="terrain"):
         heightmap = Heightmap.load(heightmap_file)
-        maps = []
+        maps: dict[str, TraversabilityMap] = {}
+        missing: dict[str, str] = {}  # classifier name -> the fingerprint its map must carry
         for name, classifier_file in files.items():
-            out = maps_dir / name / heightmap_file.name
             wanted = map_fingerprint(heightmap_file, classifier_file, patch, cfg.maps,
                                      code_sha)
-            tmap = _kept(out, wanted)
+            tmap = _kept(maps_dir / name / heightmap_file.name, wanted)
             if tmap is None:
-                if name not in loaded_classifiers:
-                    loaded_classifiers[name] = load_classifier(name, classifier_file, patch)
-                tmap = traversability_map(heightmap, loaded_classifiers[name], patch,
-                                          cfg.maps.headings, cfg.maps.stride,
-                                          chunk=cfg.maps.chunk)
-                tmap.meta.update({"fingerprint": wanted, "terrain": heightmap_file.stem})
-                tmap.save(out)
-                computed += 1
+                missing[name] = wanted
             else:
-                kept += 1
-            maps.append(tmap)
+                maps[name] = tmap
+        for name in missing:
+            if name not in loaded_classifiers:
+                loaded_classifiers[name] = load_classifier(name, files[name], patch)
+        if missing:  # one pass over the terrain's patches for every classifier it lacks
+            made = traversability_maps(heightmap, [loaded_classifiers[n] for n in missing],
+                                       patch, cfg.maps.headings, cfg.maps.stride,
+                                       chunk=cfg.maps.chunk)
+            for (name, wanted), tmap in zip(missing.items(), made, strict=True):
+                tmap.meta.update({"fingerprint": wanted, "terrain": heightmap_file.stem})
+                tmap.save(maps_dir / name / heightmap_file.name)
+                maps[name] = tmap
+        computed += len(missing)
+        kept += len(files) - len(missing)
+        maps = {name: maps[name] for name in files}  # the configured order, for the figure
+        for name, tmap in maps.items():
             summary.setdefault(name, {})[heightmap_file.stem] = round(
                 tmap.traversable_share(cfg.threshold), 4)
         name = set_of[heightmap_file]
         truth = truth_from_dataset(labeled[name], heightmap_file.stem,
                                    data_dir / f"{name}.npz")
-        save_png(map_figure(heightmap, maps, truth), figures_dir / f"{heightmap_file.stem}.png",
-                 dpi=80)
+        save_png(map_figure(heightmap, list(maps.values()), truth),
+                 figures_dir / f"{heightmap_file.stem}.png", dpi=80)
     removed = remove_stale(maps_dir, files, heightmap_files)
     seconds = time.perf_counter() - started
     with tracking.start_run("maps", params=flatten({"maps": as_dict(cfg.maps),

@@ -309,8 +309,19 @@ def traversability_map(heightmap: Heightmap, classifier: Classifier, patch_cfg: 
                        chunk: int = 8192, progress: bool = False) -> TraversabilityMap:
     """The classifier's P(traversable) at every ``stride``-th heightmap sample (x = ix *
     resolution, y = iy * resolution) at least ``margin_m`` metres from the map's edge, for
-    ``headings`` equally spaced headings. Poses are classified ``chunk`` at a time, so memory
-    stays bounded (about 60 kB per pose of a 32 x 32 patch while it is extracted)."""
+    ``headings`` equally spaced headings (:func:`traversability_maps` for one classifier)."""
+    return traversability_maps(heightmap, [classifier], patch_cfg, headings, stride, margin_m,
+                               chunk, progress)[0]
+
+
+def traversability_maps(heightmap: Heightmap, classifiers: list[Classifier],
+                        patch_cfg: PatchConfig, headings: int = 32, stride: int = 1,
+                        margin_m: float = 0.0, chunk: int = 8192,
+                        progress: bool = False) -> list[TraversabilityMap]:
+    """Each classifier's map of one heightmap (see :func:`traversability_map`). The patches
+    are cut once and every classifier classifies them: cutting costs as much as the
+    baseline CNN's inference. Poses are taken ``chunk`` at a time, so memory stays bounded
+    (about 60 kB per pose of a 32 x 32 patch while it is extracted)."""
     if headings < 1 or stride < 1 or chunk < 1:
         raise ValueError(f"headings, stride and chunk must be at least 1, got {headings}, "
                          f"{stride} and {chunk}")
@@ -326,15 +337,18 @@ def traversability_map(heightmap: Heightmap, classifier: Classifier, patch_cfg: 
     x, y, yaw = ix * res, iy * res, headings_of(headings)
     # Poses in (heading, row, column) order, so the flat result reshapes to (K, ny, nx).
     pose_yaw, pose_y, pose_x = (a.ravel() for a in np.meshgrid(yaw, y, x, indexing="ij"))
-    prob = np.empty(len(pose_x), np.float32)
-    with tqdm(total=len(prob), desc=f"map {classifier.name}", unit="pose", disable=not progress,
+    probs = [np.empty(len(pose_x), np.float32) for _ in classifiers]
+    names = "+".join(classifier.name for classifier in classifiers)
+    with tqdm(total=len(pose_x), desc=f"map {names}", unit="pose", disable=not progress,
               unit_scale=True) as bar:
-        for start in range(0, len(prob), chunk):
+        for start in range(0, len(pose_x), chunk):
             part = slice(start, start + chunk)
             patches = extract(heightmap, pose_x[part], pose_y[part], pose_yaw[part], patch_cfg)
-            prob[part] = classifier.predict(patches)
+            for classifier, prob in zip(classifiers, probs, strict=True):
+                prob[part] = classifier.predict(patches)
             bar.update(len(patches))
     meta = {"heightmap": heightmap.name, "resolution": res, "stride": stride,
             "margin_m": margin_m, "headings": headings, "patch": asdict(patch_cfg)}
-    return TraversabilityMap(prob.reshape(headings, len(y), len(x)), x, y, yaw,
-                             classifier.name, meta)
+    return [TraversabilityMap(prob.reshape(headings, len(y), len(x)), x, y, yaw,
+                              classifier.name, dict(meta))
+            for classifier, prob in zip(classifiers, probs, strict=True)]
