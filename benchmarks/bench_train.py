@@ -8,7 +8,9 @@ stage's pipeline, PatchDataModule over a float16 PatchSet file plus Lightning's
 ``Trainer.fit`` (deterministic, as the stage runs it), and (b) on float32 tensors already in
 memory with a bare ``zero_grad / forward / backward / step`` loop. Both run the same number
 of batches in this process, twice each, interleaved; the better of each is kept. Printed:
-samples/s of each and their ratio (pipeline / plain; 1.0 = no overhead).
+samples/s of each and their ratio (pipeline / plain; 1.0 = no overhead). Before and after
+the model's channels-last layout: the plain loop again with the weights in torch's default
+NCHW layout, and the speed-up.
 
 Memory: a synthetic PatchSet of ``--samples`` 32 x 32 float16 patches (train60 scale) and a
 validation set a quarter of that size are written to a temporary folder (or
@@ -100,8 +102,11 @@ def pipeline_rate(name: str, train_file: Path, val_file: Path, batches: int, see
     return sum(clock.samples[WARMUP:]) / (clock.ends[-1] - clock.ends[WARMUP - 1])
 
 
-def plain_rate(name: str, patches, labels, batches: int, seed: int) -> float:
-    """Samples/s of the same network on preloaded float32 tensors with a bare loop."""
+def plain_rate(name: str, patches, labels, batches: int, seed: int,
+               layout: str = "channels_last") -> float:
+    """Samples/s of the same network on preloaded float32 tensors with a bare loop; with
+    ``layout="contiguous"`` its weights are turned back to torch's default NCHW layout (the
+    model before it was built channels-last)."""
     import torch
     import torch.nn.functional as F
 
@@ -111,6 +116,8 @@ def plain_rate(name: str, patches, labels, batches: int, seed: int) -> float:
     cfg, train = model_setup(name)
     torch.manual_seed(seed)
     net = build_cnn(cfg.architecture()).train()
+    if layout == "contiguous":
+        net = net.to(memory_format=torch.contiguous_format)
     optimizer = make_optimizer(net.parameters(), cfg.optimizer)
     order = torch.randperm(len(labels), generator=torch.Generator().manual_seed(seed))
     started = 0.0
@@ -141,12 +148,15 @@ def throughput(args, tmp: Path) -> None:
     print(f"throughput, {args.threads} thread(s), batch 256, 32 x 32 patches, "
           f"{args.speed_batches} batches per measurement, best of 2 interleaved:")
     for name in MODELS:
-        pipeline, plain = [], []
+        pipeline, plain, before = [], [], []
         for _ in range(2):
+            before.append(plain_rate(name, patches, labels, args.speed_batches, 0, "contiguous"))
             plain.append(plain_rate(name, patches, labels, args.speed_batches, seed=0))
             pipeline.append(pipeline_rate(name, train_file, val_file, args.speed_batches, 0))
         print(f"  {name:9s} pipeline {max(pipeline):7.0f} samples/s   plain loop "
               f"{max(plain):7.0f} samples/s   ratio {max(pipeline) / max(plain):.2f}")
+        print(f"  {'':9s} plain loop with NCHW weights (before channels-last) "
+              f"{max(before):7.0f} samples/s: channels-last x{max(plain) / max(before):.2f}")
 
 
 def memory_child(name: str, train_file: str, val_file: str, batches: int, threads: int) -> None:

@@ -1,7 +1,7 @@
 """Time of a full traversability map against bare CNN inference on as many patches.
 
     python benchmarks/bench_traversability_map.py [--cells 201] [--stride 1] [--headings 32]
-        [--checkpoint data/models/improved/best.ckpt] [--threads 2]
+        [--checkpoint data/models/improved/best.ckpt] [--threads 2] [--stage]
 
 The map: :func:`quadtrav.evaluate.maps.traversability_map` over a 201 x 201 heightmap at
 0.05 m (the first of ``data/terrains/test/*.npz`` if present, else synthetic rough terrain;
@@ -11,11 +11,19 @@ built from params.yaml's ``models.improved``). The reference, measured in the sa
 same model's bare batched inference (:meth:`CNNClassifier.predict`, same chunk size) on
 as many random float32 patches held in memory. Printed: both times, patches/s and their
 ratio (map / reference; 1.0 = patch extraction and bookkeeping cost nothing).
+
+With ``--stage`` (needs ``dvc repro evaluate``: the geometric fit and both checkpoints), the
+``maps`` stage's work on that terrain before and after its two speed-ups, in the same run:
+before, one :func:`traversability_map` per classifier (geometric, baseline, improved), each
+cutting its own patches, with the CNNs' weights in torch's default NCHW layout; after,
+:func:`traversability_maps` cutting them once for all three, with the channels-last weights
+the model is built with. Printed: both times, the speed-up and the largest difference in P.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import glob
 import time
 from pathlib import Path
@@ -26,7 +34,7 @@ import torch
 from quadtrav.config import load_params
 from quadtrav.dataset.config import PatchConfig
 from quadtrav.evaluate.classifiers import CNNClassifier
-from quadtrav.evaluate.maps import traversability_map
+from quadtrav.evaluate.maps import traversability_map, traversability_maps
 from quadtrav.heightmap import Heightmap
 from quadtrav.train.config import model_config
 from quadtrav.train.model import build_cnn
@@ -82,6 +90,43 @@ def patch_geometry(classifier: CNNClassifier) -> PatchConfig:
     return PatchConfig(**{**stored, "size": classifier.patch_size})
 
 
+def stage_work(heightmap: Heightmap, patch_cfg: PatchConfig, headings: int,
+               stride: int) -> None:
+    """The maps stage's work on one terrain, before and after (see the module docstring)."""
+    from quadtrav.evaluate.map_stage import classifier_files, load_classifier
+
+    files = classifier_files(["baseline", "improved"], Path("data/models"),
+                             Path("data/evaluation"))
+    after = [load_classifier(name, path, patch_cfg) for name, path in files.items()]
+    before = []
+    for classifier in after:
+        if isinstance(classifier, CNNClassifier):
+            net = copy.deepcopy(classifier.net).to(memory_format=torch.contiguous_format)
+            classifier = CNNClassifier(net, name=classifier.name, chunk=classifier.chunk)
+        before.append(classifier)
+    times: dict[str, float] = {}
+    made: dict[str, list] = {}
+    for _ in range(2):  # interleaved, the better of two kept
+        for label in ("before", "after"):
+            started = time.perf_counter()
+            if label == "before":
+                maps = [traversability_map(heightmap, c, patch_cfg, headings, stride)
+                        for c in before]
+            else:
+                maps = traversability_maps(heightmap, after, patch_cfg, headings, stride)
+            seconds = time.perf_counter() - started
+            times[label] = min(times.get(label, seconds), seconds)
+            made[label] = maps
+    worst = max(float(np.abs(b.prob - a.prob).max())
+                for b, a in zip(made["before"], made["after"], strict=True))
+    names = ", ".join(c.name for c in after)
+    print(f"maps stage on {heightmap.name}, {names}, stride {stride}, {headings} headings:")
+    print(f"  before     {times['before']:8.2f} s  (patches cut per classifier, NCHW weights)")
+    print(f"  after      {times['after']:8.2f} s  (patches cut once, channels-last weights)")
+    print(f"  speed-up   {times['before'] / times['after']:8.2f}x, largest |P difference| "
+          f"{worst:.1e}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -90,6 +135,8 @@ def main() -> None:
     parser.add_argument("--headings", type=int, default=32)
     parser.add_argument("--checkpoint", type=Path, default=None)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--stage", action="store_true",
+                        help="also time the maps stage's work on the terrain, before and after")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -113,6 +160,8 @@ def main() -> None:
     print(f"  reference  {reference_s:8.2f} s  {poses / reference_s:8.0f} patches/s  "
           f"(bare batched inference, chunk {classifier.chunk})")
     print(f"  ratio      {map_s / reference_s:8.2f}  (map / reference)")
+    if args.stage:
+        stage_work(heightmap, patch_cfg, args.headings, args.stride)
 
 
 if __name__ == "__main__":
