@@ -86,3 +86,31 @@ def test_a_run_opened_after_the_work_starts_when_the_work_did(isolated_mlflow):
     assert stored.info.run_name == "late" and stored.info.status == "FINISHED"
     assert stored.data.tags["stage"] == "unit" and stored.data.tags["k"] == "v"
     assert stored.data.metrics == {"x": 1.0}
+
+
+def test_logging_to_a_finished_run_later_keeps_its_duration(isolated_mlflow, tmp_path: Path):
+    import json
+    import time
+
+    import mlflow
+
+    with tracking.start_run("unit", run_name="trained", started=time.time() - 60.0) as run:
+        mlflow.log_metric("val_acc", 0.8)
+    run_file = tmp_path / "run.json"
+    run_file.write_text(json.dumps({"run_id": run.info.run_id}))
+    ended = mlflow.get_run(run.info.run_id).info.end_time
+    time.sleep(0.05)
+    with tracking.resume_run(run_file) as resumed:  # a later stage adds its figures
+        mlflow.log_metric("test_acc", 0.7)
+    stored = mlflow.get_run(resumed.info.run_id)
+    assert stored.data.metrics == {"val_acc": 0.8, "test_acc": 0.7}
+    assert stored.info.end_time == ended and stored.info.status == "FINISHED"
+
+    with tracking.resume_run(run_file, extend=True):  # the run's own stage goes on
+        mlflow.log_metric("scored", 1.0)
+    assert mlflow.get_run(run.info.run_id).info.end_time > ended
+
+
+def test_a_missing_run_file_resumes_nothing(isolated_mlflow, tmp_path: Path):
+    with tracking.resume_run(tmp_path / "run.json") as resumed:
+        assert resumed is None

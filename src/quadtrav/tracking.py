@@ -131,14 +131,20 @@ def log_params(params: Mapping[str, Any]) -> None:
 
 
 @contextlib.contextmanager
-def resume_run(run_file: Path | str) -> Iterator[Any | None]:
+def resume_run(run_file: Path | str, extend: bool = False) -> Iterator[Any | None]:
     """Reopen the MLflow run whose id a ``run.json`` holds (what the train stage writes
     beside a checkpoint), to log more to it; yields None (logging nothing) when the file
-    is missing or the run is not in this store, e.g. a checkpoint trained elsewhere."""
+    is missing or the run is not in this store, e.g. a checkpoint trained elsewhere.
+
+    Closing a reopened run stamps a new end time on it. A later stage (``evaluate`` logging
+    test figures to the training run) would so stretch the training run's duration over
+    every stage in between; unless ``extend`` (the logging is part of the run's own
+    stage's work), the run keeps the end time it had."""
     import json
 
     import mlflow
     from mlflow.exceptions import MlflowException
+    from mlflow.tracking import MlflowClient
 
     run_file = Path(run_file)
     try:
@@ -147,10 +153,13 @@ def resume_run(run_file: Path | str) -> Iterator[Any | None]:
         yield None
         return
     mlflow.set_tracking_uri(tracking_uri())
+    client = MlflowClient()
     try:
-        mlflow.get_run(run_id)
+        before = client.get_run(run_id).info
     except MlflowException:
         yield None
         return
     with mlflow.start_run(run_id=run_id) as run:
         yield run
+    if not extend and before.end_time is not None:
+        client.set_terminated(run_id, status=before.status, end_time=before.end_time)
