@@ -21,6 +21,7 @@ seed 0.
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 from typing import Any
 
@@ -85,10 +86,12 @@ def ablation_seed_for(training: DictConfig, data_dir: Path, ablation_dir: Path
 
 def reuse_ablation_seed(training: DictConfig, where: str | Path, cell: str, stem: Path, *,
                         name: str, models_dir: Path, reports_dir: Path, run_label: str,
-                        tags: dict[str, str], mlflow_experiment: str) -> dict[str, Any]:
+                        tags: dict[str, str], mlflow_experiment: str,
+                        started: float | None = None) -> dict[str, Any]:
     """What :func:`quadtrav.train.stage.train_model` would write under ``name``, taken from
     the ablation seed at ``stem`` (``data/ablation/<cell>/s<seed>``), in an MLflow run of its
-    own that names the seed's run; returns the seed's training metrics."""
+    own (begun at ``started``, ``time.time()``) that names the seed's run; returns the
+    seed's training metrics."""
     import shutil
 
     from quadtrav.atomic import atomic_open
@@ -114,7 +117,8 @@ def reuse_ablation_seed(training: DictConfig, where: str | Path, cell: str, stem
                 "reused_from": f"ablation {cell} {stem.name}", "reused_run_id": seed_run,
                 **tags}
     with tracking.start_run("train", run_name=run_label, params=flatten(resolved),
-                            tags=all_tags, experiment=mlflow_experiment) as mlflow_run:
+                            tags=all_tags, experiment=mlflow_experiment,
+                            started=started) as mlflow_run:
         import mlflow
 
         mlflow.log_metrics({key: float(value) for key, value in metrics.items()
@@ -144,6 +148,7 @@ def run_experiment(cfg: DictConfig, where: str | Path, source: str, *, name: str
     from quadtrav.evaluate.config import evaluate_config
     from quadtrav.train.stage import DATA_DIR, train_model
 
+    began = time.time()
     data_dir = data_dir or DATA_DIR
     training, experiment = training_config(cfg, where)
     model = model_config(training, MODEL_KEY, where)
@@ -161,7 +166,7 @@ def run_experiment(cfg: DictConfig, where: str | Path, source: str, *, name: str
         metrics = reuse_ablation_seed(training, where, *trained, name=name,
                                       models_dir=models_dir, reports_dir=reports_dir,
                                       run_label=run_label, tags=all_tags,
-                                      mlflow_experiment=mlflow_experiment)
+                                      mlflow_experiment=mlflow_experiment, started=began)
     else:
         metrics = train_model(
             training, MODEL_KEY, where, source, name=name, data_dir=data_dir,
@@ -181,7 +186,8 @@ def run_experiment(cfg: DictConfig, where: str | Path, source: str, *, name: str
     result = {"model": label, "optimizer": model.optimizer.name, "seed": experiment.seed,
               "train_set": model.train_set, "eval_set": experiment.eval_set,
               **test, **metrics}
-    with tracking.resume_run(models_dir / name / "run.json") as mlflow_run:
+    # scoring is this stage's work too: the run's duration covers it
+    with tracking.resume_run(models_dir / name / "run.json", extend=True) as mlflow_run:
         if mlflow_run is not None:
             import mlflow
 
