@@ -68,9 +68,10 @@ def fingerprint(cfg: Any, model: str, data_dir: Path = DATA_DIR) -> dict[str, An
     """What a seed's result depends on: its model's section and the trainer settings, the
     bytes of the training and validation sets it reads, and the code this command runs
     (:mod:`quadtrav.fingerprint`: the import closure dvc.yaml's deps list)."""
-    config = OmegaConf.to_container(OmegaConf.create({"model": cfg.models[model],
-                                                      "train": cfg.train}), resolve=True)
-    assert isinstance(config, dict)
+    # each node resolved where it sits: its interpolations (${dataset.patch.size}) point
+    # into the whole config, which a new container holding only the node would not have
+    config = {"model": OmegaConf.to_container(cfg.models[model], resolve=True),
+              "train": OmegaConf.to_container(cfg.train, resolve=True)}
     sets = (cfg.models[model].train_set, cfg.train.val_set)
     return {**config, "data": files_sha256(data_dir / f"{name}.npz" for name in sets),
             "code": code_sha256(STAGE_MODULE)}
