@@ -220,5 +220,36 @@ def evaluate_heightmap(
         typer.echo(line)
 
 
+@app.command("stage-times")
+def stage_times(
+    since: Annotated[str | None, typer.Option(
+        help="count runs started at or after this UTC time, e.g. 2026-12-16T19:40 "
+             "(default: the latest terrain run's start)")] = None,
+    cells: Annotated[bool, typer.Option(
+        help="one row per ablation cell instead of one for the grid")] = False,
+    experiment: Annotated[str, typer.Option(help="the MLflow experiment")] = "quadtrav",
+) -> None:
+    """Each stage's wall time in the latest `dvc repro`, read from the MLflow runs."""
+    from datetime import UTC, datetime
+
+    from quadtrav.stage_times import finished_runs, table
+    from quadtrav.stage_times import stage_times as times
+
+    since_ms = None
+    if since is not None:
+        try:
+            moment = datetime.fromisoformat(since)
+        except ValueError:
+            fail(QuadtravError("--since", f"not an ISO time: {since!r}"))
+        if moment.tzinfo is None:
+            moment = moment.replace(tzinfo=UTC)
+        since_ms = int(moment.timestamp() * 1000)
+    try:
+        rows = times(finished_runs(experiment), since_ms)
+    except QuadtravError as error:
+        fail(error)
+    typer.echo(table(rows, grouped=not cells))
+
+
 if __name__ == "__main__":
     app()

@@ -1,0 +1,80 @@
+"""Stage wall times read back from the MLflow runs of one ``dvc repro``."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from typer.testing import CliRunner
+
+from quadtrav import tracking
+from quadtrav.cli import app
+from quadtrav.stage_times import dvc_stage, finished_runs, stage_times, table
+
+
+def logged(stage: str, began: float, seconds: float, **tags: str) -> None:
+    """A finished run of ``stage`` that began at ``began`` and lasted ``seconds``."""
+    from mlflow.tracking import MlflowClient
+
+    with tracking.start_run(stage, run_name=f"{stage}-{len(tags)}", tags=tags,
+                            experiment="stage-times", started=began) as run:
+        pass
+    MlflowClient().set_terminated(run.info.run_id, end_time=int((began + seconds) * 1000))
+
+
+@pytest.fixture(scope="module")
+def runs(isolated_mlflow):
+    now = time.time()
+    logged("terrain", now - 5000, 10)       # an earlier repro: left out
+    logged("rollouts", now - 4900, 900)
+    logged("terrain", now - 3000, 8)        # the latest repro
+    logged("rollouts", now - 2990, 850)
+    logged("train", now - 2100, 30, model="baseline")
+    logged("train", now - 2050, 300, model="improved")
+    logged("train", now - 1700, 120, ablation="1", cell="improved-train60-adam")
+    logged("train", now - 1580, 25, ablation="1", cell="baseline-train12-adadelta")
+    logged("train", now - 1550, 5, experiment="1", model="improved")
+    logged("maps", now - 1500, 600)
+    return finished_runs("stage-times")
+
+
+def test_runs_map_to_their_dvc_stages():
+    assert dvc_stage({"stage": "rollouts"}) == "rollouts"
+    assert dvc_stage({"stage": "train", "model": "improved"}) == "train@improved"
+    assert dvc_stage({"stage": "train", "ablation": "1", "cell": "c"}) == "ablation@c"
+    assert dvc_stage({"stage": "train", "experiment": "1"}) == "experiment"
+    assert dvc_stage({}) is None
+
+
+def test_the_latest_repro_from_its_terrain_run(runs):
+    rows = stage_times(runs)
+    assert [row.stage for row in rows] == [
+        "terrain", "rollouts", "train@baseline", "train@improved",
+        "ablation@improved-train60-adam", "ablation@baseline-train12-adadelta", "experiment",
+        "maps"]
+    assert rows[1].busy_ms == 850_000 and rows[1].runs == 1  # not the earlier repro's 900 s
+    assert rows[3].span_s == pytest.approx(300)
+
+
+def test_table_sums_the_grid_and_the_whole_run(runs):
+    text = table(stage_times(runs))
+    assert "| ablation@* (2 cells) | 2 | 2.4 min |" in text  # 120 s + 25 s
+    assert "| rollouts | 1 | 14.2 min |" in text
+    busy = (8 + 850 + 30 + 300 + 120 + 25 + 5 + 600) / 60
+    assert f"| all | 8 | {busy:.1f} min in stages, 35.0 min first start to last end |" in text
+    assert "ablation@improved-train60-adam" in table(stage_times(runs), grouped=False)
+
+
+def test_since_takes_every_run_from_then(runs):
+    rows = stage_times(runs, since_ms=0)
+    assert {row.stage: row.runs for row in rows}["rollouts"] == 2
+
+
+def test_command_prints_the_table_or_one_error(isolated_mlflow, runs):
+    result = CliRunner().invoke(app, ["stage-times", "--experiment", "stage-times"])
+    assert result.exit_code == 0
+    assert result.output.startswith("| stage | runs | wall time |")
+    bad = CliRunner().invoke(app, ["stage-times", "--since", "yesterday"])
+    assert bad.exit_code != 0 and "not an ISO time" in bad.output
+    none = CliRunner().invoke(app, ["stage-times", "--experiment", "never-made"])
+    assert none.exit_code != 0 and "no MLflow experiment 'never-made'" in none.output
