@@ -52,7 +52,8 @@ def synthetic_patchset(path: Path, n: int, patch: int, seed: int) -> None:
         block[steps, :, patch // 2:] += 0.25
         patches[start:stop] = block
     meta = json.dumps({"set": path.stem, "terrains": ["synthetic"], "families": ["synthetic"]})
-    np.savez(path, patches=patches, label=label, advancement=np.zeros(n, np.float32),
+    np.savez(path, patches=patches, label=label, own=label, p=label.astype(np.float32),
+             walks=np.ones(n, np.int16), advancement=np.zeros(n, np.float32),
              terrain=np.zeros(n, np.int16), family=np.zeros(n, np.int16),
              pose=np.zeros((n, 3), np.float32), meta=np.array(meta))
 
