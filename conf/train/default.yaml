@@ -19,6 +19,10 @@ max_epochs: 100        # a cap; the sample budget above sets the epochs in pract
 # after the third beat an earlier best, so patience 2 stops improved after epoch 3 and the
 # baseline after 5 (was 6 and 8) with the same best epoch and, training being
 # deterministic, the same weights: about 15 of improved's 30 min saved.
+# The first run with it (at 8617652, channels-last weights: the same training with its
+# float sums reordered, so a new draw of the weights): improved 84.42, 84.45, 83.55, 83.29%
+# (best at 2, stopped after 4), baseline 81.52, 78.81, 81.54, 80.98, 80.85% (best at 3,
+# stopped after 5); 6.8 and 0.5 min.
 patience: 2            # epochs without a better val accuracy before stopping early
 batch_size: 256
 val_set: val           # other terrains than any training set: no patch-level split
