@@ -37,13 +37,13 @@ def test_maps_follow_their_heightmap_and_their_code(project, monkeypatch, tmp_pa
                                                     package_edit):
     maps_dir, figures = tmp_path / "maps", tmp_path / "figures"
     computed: list[str] = []
-    original = map_stage.traversability_map
+    original = map_stage.traversability_maps
 
-    def counted(heightmap, *args, **kwargs):
-        computed.append(heightmap.meta.get("name", "?"))
-        return original(heightmap, *args, **kwargs)
+    def counted(heightmap, classifiers, *args, **kwargs):  # one map per classifier
+        computed.extend(f"{heightmap.meta.get('name', '?')}/{c.name}" for c in classifiers)
+        return original(heightmap, classifiers, *args, **kwargs)
 
-    monkeypatch.setattr(map_stage, "traversability_map", counted)
+    monkeypatch.setattr(map_stage, "traversability_maps", counted)
 
     def run(terrains_dir: Path = Path("data/terrains")) -> int:
         computed.clear()
