@@ -94,3 +94,19 @@ def test_robots_are_solved_independently():
 def test_weights_of_the_wrong_length_are_refused():
     with pytest.raises(QuadtravError, match="weights"):
         mpc(weights=(1.0,) * 11)
+
+
+def test_a_standing_robot_plans_no_lift_off_and_a_walking_one_does():
+    """The contact schedule follows the gait clock: stopped (commanded to stand, four feet
+    down) it lifts no foot over the horizon; running, the diagonal pair due next lifts."""
+    from quadtrav.robot.controller import contact_schedule
+
+    t = DT * np.arange(10)  # 0.4 s ahead, half of a 0.8 s trot cycle
+    phase = np.array([0.55, 0.55])  # every leg in stance now (duty 0.6): lift-off is near
+    loaded = np.ones((2, 4), bool)
+    stance, holding = contact_schedule(phase, np.array([False, True]), loaded, t,
+                                       period=0.8, duty=0.6)
+    assert stance[0].all() and holding[0].all()
+    assert stance[1, 0].all()  # the first step is the feet loaded now
+    lifts = ~stance[1].all(axis=0)
+    np.testing.assert_array_equal(lifts, [True, False, False, True])  # the pair at phase 0

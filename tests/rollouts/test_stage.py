@@ -157,3 +157,16 @@ def test_robot_config_typo_is_named(tiny_project: Path):
     params.write_text(params.read_text().replace("foot_radius:", "foot_radios:"))
     result = stage(tiny_project)
     assert_one_line_error(result, "params.yaml: robot", "foot_radios")
+
+
+def test_an_unrunnable_robot_value_is_named_before_any_simulation(tiny_project: Path):
+    params = tiny_project / "params.yaml"
+    params.write_text(params.read_text().replace("f_max: 600.0", "f_max: 2.0"))
+    result = stage(tiny_project)
+    assert_one_line_error(result, "params.yaml: robot", "mpc.f_min")
+    assert not list((tiny_project / "data/rollouts").glob("*.npz"))
+
+
+def test_repeats_beyond_the_trial_limit_are_named(tiny_project: Path):
+    result = run_module("quadtrav.rollouts", "rollouts.repeats=0", cwd=tiny_project)
+    assert_one_line_error(result, "params.yaml: rollouts.repeats", "between 1 and")

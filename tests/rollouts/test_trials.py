@@ -115,6 +115,17 @@ def test_a_trial_does_not_depend_on_its_batch(robot):
     alone = walk_terrain(flat(), robot, short(batch_size=1), map_seed=1)
     batched = walk_terrain(flat(), robot, short(batch_size=3), map_seed=1)
     np.testing.assert_array_equal(alone.pose, batched.pose)
+    # the stance QPs are counted per trial kept, so their count is the batch's business neither
+    assert alone.meta["mpc_solves"] == batched.meta["mpc_solves"]
+    assert alone.meta["mpc_failures"] == batched.meta["mpc_failures"]
+
+
+def test_counts_one_stance_qp_per_robot_at_the_planning_rate(robot):
+    rollouts = walk_terrain(flat(), robot, short(), map_seed=1)
+    ticks = np.round(rollouts.end_time / robot.control_dt)  # each trial acts on ticks 0..T
+    expected = int(np.sum(np.ceil((ticks + 1) / robot.mpc.decimation)))
+    assert rollouts.meta["mpc_solves"] == expected
+    assert rollouts.meta["mpc_failures"] == 0  # flat ground: every QP has a solution
 
 
 def test_records_at_the_record_rate_with_command(robot):

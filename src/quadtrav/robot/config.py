@@ -17,6 +17,8 @@ from typing import Any
 import yaml
 
 Vec3 = tuple[float, float, float]
+STANCE_CONTROLLERS = ("mpc", "virtual_model")
+"""How stance feet distribute the body's load: the convex MPC or the single-tick virtual model."""
 Range = tuple[float, float]
 
 
@@ -137,8 +139,37 @@ class RobotConfig:
 
     @classmethod
     def from_dict(cls, cfg: Mapping[str, Any]) -> RobotConfig:
-        """Build from a nested mapping with exactly the fields of the dataclasses."""
-        return _build(cls, cfg)
+        """Build from a nested mapping with exactly the fields of the dataclasses; a value
+        no controller can run with is a ValueError that names its key."""
+        robot = _build(cls, cfg)
+        robot.check()
+        return robot
+
+    def check(self) -> None:
+        """Raise ValueError, naming the key, for the first value the robot cannot run with,
+        so a bad config fails before any simulation, not inside a worker process."""
+        g, p, sim = self.gait, self.mpc, self.sim
+        problems = [
+            ("gait.stance", g.stance not in STANCE_CONTROLLERS,
+             f"must be one of {', '.join(STANCE_CONTROLLERS)}, got {g.stance!r}"),
+            ("gait.duty", not 0.0 < g.duty < 1.0,
+             f"the stance share of a gait cycle lies in (0, 1), got {g.duty}"),
+            ("gait.period", g.period <= 0, f"must be positive, got {g.period}"),
+            ("sim.timestep", sim.timestep <= 0, f"must be positive, got {sim.timestep}"),
+            ("sim.control_decimation", sim.control_decimation < 1,
+             f"must be at least 1, got {sim.control_decimation}"),
+            ("mpc.horizon", p.horizon < 1, f"must be at least 1, got {p.horizon}"),
+            ("mpc.decimation", p.decimation < 1, f"must be at least 1, got {p.decimation}"),
+            ("mpc.dt", p.dt <= 0, f"must be positive, got {p.dt}"),
+            ("mpc.weights", len(p.weights) != 12,
+             f"needs 12 values (angles, position, omega, velocity: 3 each), "
+             f"got {len(p.weights)}"),
+            ("mpc.f_min", not 0 <= p.f_min <= p.f_max,
+             f"must lie in [0, mpc.f_max = {p.f_max}], got {p.f_min}"),
+        ]
+        for key, bad, message in problems:
+            if bad:
+                raise ValueError(f"{key}: {message}")
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> RobotConfig:

@@ -64,7 +64,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import RobotConfig
+from .config import STANCE_CONTROLLERS, RobotConfig
 from .kinematics import SIGN_Y, LegGeometry, forward, inverse
 from .mpc import NX, ConvexMpc
 
@@ -76,8 +76,7 @@ _REG = 1e-4  # relative regularisation of the force-distribution solve
 # per-robot controller memory: arrays of leading dimension K that act() updates
 STATE_FIELDS = ("phase", "swinging", "stumbled", "prev_sched_swing", "p_liftoff", "p_swing_end",
                 "search", "ground", "height_target", "slope", "v_integral", "yaw_target",
-                "mpc_force", "mpc_countdown")
-STANCE_CONTROLLERS = ("mpc", "virtual_model")
+                "mpc_force", "mpc_countdown", "mpc_solves", "mpc_failures", "clock_running")
 
 
 @dataclass
@@ -129,6 +128,25 @@ def _smoothstep(x: np.ndarray) -> np.ndarray:
     return x * x * (3.0 - 2.0 * x)
 
 
+def contact_schedule(phase: np.ndarray, running: np.ndarray, loaded: np.ndarray,
+                     t: np.ndarray, period: float, duty: float) -> tuple[np.ndarray, np.ndarray]:
+    """Which feet carry load at the MPC's input steps at times ``t`` (N,) from now: (K, N, 4)
+    ``stance``, and ``holding``, the feet loaded now that stay loaded until their next
+    scheduled lift-off. Other feet carry load where the gait schedules stance. A robot whose
+    gait clock is stopped (``running`` False: commanded to stand, all four feet down) keeps
+    its clock over the horizon too, so its plan lifts no foot."""
+    advance = t[None, :] / period * np.asarray(running, float)[:, None]  # (K, N)
+    leg_phase = (phase[:, None, None] + advance[..., None] + TROT_OFFSETS) % 1.0
+    sched = leg_phase < duty  # (K, N, 4)
+    prev = np.concatenate([sched[:, :1], sched[:, :-1]], axis=1)
+    lifted = np.cumsum(~sched & prev, axis=1) > 0
+    lifted[:, 0] = False
+    holding = loaded[:, None, :] & ~lifted
+    stance = holding | (sched & ~holding & (lifted | ~loaded[:, None, :]))
+    stance[:, 0] = loaded
+    return stance, holding
+
+
 class TrotController:
     """Trot controller for ``n`` robots; see the module docstring for the design.
 
@@ -170,7 +188,11 @@ class TrotController:
             if g.stance == "mpc" else None
         self.mpc_force = np.zeros((n, 4, 3))  # forces of the last QP, held between solves
         self.mpc_countdown = np.zeros(n, np.int64)  # ticks until a robot's next QP
-        self.mpc_failures = 0  # QPs that found no solution (the robot then keeps its forces)
+        self.clock_running = np.ones(n, bool)  # whose gait clock advanced this tick
+        # per robot since its last reset: QPs solved, and those that found no solution
+        # (the robot then keeps its last forces)
+        self.mpc_solves = np.zeros(n, np.int64)
+        self.mpc_failures = np.zeros(n, np.int64)
 
     def reset(self, state: RobotState, mask: np.ndarray | None = None,
               phase: np.ndarray | None = None) -> None:
@@ -194,6 +216,8 @@ class TrotController:
         self.p_swing_end[m] = feet_w[m]
         self.mpc_force[m] = 0.0
         self.mpc_countdown[m] = 0
+        self.mpc_solves[m] = 0
+        self.mpc_failures[m] = 0
 
     def snapshot(self, mask: np.ndarray) -> dict[str, np.ndarray]:
         """Copies of the controller memory of the robots selected by ``mask``."""
@@ -238,7 +262,8 @@ class TrotController:
         stepping = (np.abs(v_cmd) > g.stop_threshold) | (np.abs(w_cmd) > g.stop_threshold)
         all_stance = np.all((self.phase[:, None] + TROT_OFFSETS) % 1.0 < g.duty, axis=1)
         all_stance &= ~self.swinging.any(axis=1)
-        self.phase = np.where(stepping | ~all_stance, (self.phase + dt / g.period) % 1.0,
+        self.clock_running = stepping | ~all_stance  # this tick's; the MPC plans with it
+        self.phase = np.where(self.clock_running, (self.phase + dt / g.period) % 1.0,
                               self.phase)
         leg_phase = (self.phase[:, None] + TROT_OFFSETS) % 1.0
         sched_swing = leg_phase >= g.duty
@@ -364,17 +389,8 @@ class TrotController:
         x0 = np.zeros((k, NX))
         x0[:, 0], x0[:, 1] = roll, pitch
         x0[:, 6:9], x0[:, 9:12], x0[:, 12] = omega, vel, 1.0
-        # contact schedule of the input steps 0..N-1: the feet loaded now stay loaded until
-        # their next scheduled lift-off; other feet carry load when the gait schedules stance
-        leg_phase = (self.phase[r, None, None] + t[None, :n, None] / g.period
-                     + TROT_OFFSETS) % 1.0
-        sched = leg_phase < g.duty  # (k, N, 4)
-        prev = np.concatenate([sched[:, :1], sched[:, :-1]], axis=1)
-        lifted = np.cumsum(~sched & prev, axis=1) > 0
-        lifted[:, 0] = False
-        holding = loaded[:, None, :] & ~lifted
-        stance = holding | (sched & ~holding & (lifted | ~loaded[:, None, :]))
-        stance[:, 0] = loaded
+        stance, holding = contact_schedule(self.phase[r], self.clock_running[r], loaded,
+                                           t[:n], g.period, g.duty)
         # where each foot is: a held foot where it is now; a foot that lands within the
         # horizon at its nominal place ahead of the predicted base, on the ground it last had
         com = np.zeros((k, n, 3))
@@ -390,7 +406,8 @@ class TrotController:
         feet = np.where(holding[..., None], p_h[:, None], td[:, None]) - com[:, :, None, :]
         normal = _roll_pitch_mat(self.slope[r, 0], self.slope[r, 1])[..., :, 2]
         forces, failed = self.mpc.forces(x0, ref[:, 1:], feet, stance, normal, g.friction_coef)
-        self.mpc_failures += int(failed.sum())
+        self.mpc_solves[r] += 1
+        self.mpc_failures[r] += failed
         forces[failed] = self.mpc_force[r[failed]]
         return forces
 

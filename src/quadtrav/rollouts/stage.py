@@ -5,7 +5,8 @@
 Reads ``data/terrains`` (from the ``terrain`` stage) and writes one trajectory file per
 terrain, ``data/rollouts/<map>.npz`` (see :mod:`quadtrav.rollouts.records`), plus the
 summary ``reports/rollouts.json`` (DVC metrics: per set, trials, samples, end reasons,
-simulated and wall seconds). Terrains are simulated in parallel processes, with a progress
+simulated and wall seconds, and the stance QPs solved and those that found no solution, when
+the robot holds its last forces). Terrains are simulated in parallel processes, with a progress
 bar in simulated seconds per wall second.
 
 Resuming: each file records the hash of everything its trajectories depend on (the
@@ -22,6 +23,7 @@ import json
 import os
 import time
 from collections import Counter
+from collections.abc import Iterable
 from concurrent.futures import as_completed
 from dataclasses import asdict
 from pathlib import Path
@@ -176,6 +178,10 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     loaded = load_params(params, overrides)
     cfg = section(loaded, "rollouts", RolloutsConfig, where=params)
     robot = robot_config(loaded, params)
+    if not 1 <= cfg.repeats <= cfg.max_trials_per_map:
+        raise QuadtravError(f"{params}: rollouts.repeats", "must lie between 1 and "
+                            f"rollouts.max_trials_per_map ({cfg.max_trials_per_map}), "
+                            f"got {cfg.repeats}")
     members, files = terrains_of(cfg.sets, terrain_dir)
     for heightmap_file in files.values():
         Heightmap.load(heightmap_file)  # fail fast, before any simulation, on a bad map
@@ -219,16 +225,21 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
                             started=began):
         import mlflow
 
-        mlflow.log_metrics(flatten({k: v for k, v in summary.items() if k != "sets"}))
+        mlflow.log_metrics({k: v for k, v in flatten({k: v for k, v in summary.items()
+                                                       if k != "sets"}).items()
+                            if v is not None})
         for set_name, stats in summary["sets"].items():
             mlflow.log_metrics({f"{set_name}.{key}": value for key, value in stats.items()
-                                if not isinstance(value, dict)})
+                                if not isinstance(value, dict) and value is not None})
         mlflow.log_artifact(str(summary_file))
         for figure in figures:
             mlflow.log_artifact(str(figure), artifact_path="figures")
     total = summary["simulated_s"]
     print(f"rollouts: {summary['samples']} samples, {total:.0f} sim-s in {elapsed:.0f} s wall "
           f"({total / max(elapsed, 1e-9):.0f}x real time this run) -> {out_dir}/")
+    if summary["mpc_solves"]:
+        print(f"rollouts: {summary['mpc_solves']} stance QPs, {summary['mpc_failures']} found "
+              "no solution (the robot held its last forces)")
     return summary
 
 
@@ -250,12 +261,15 @@ def section_dict(cfg, key: str, where: Path) -> dict:
 
 def summarise(members: dict[str, list[str]], out_dir: Path, wall: dict[str, float],
               elapsed: float) -> dict:
-    """Per set: trials, samples, end reasons, simulated seconds; and this run's wall time."""
+    """Per set: trials, samples, end reasons, simulated seconds, stance QPs and their
+    failures; and this run's wall time."""
     per_map = {}
     for name in {n for names in members.values() for n in names}:
         rollouts = TerrainRollouts.load(out_dir / f"{name}{SUFFIX}")
         per_map[name] = (rollouts.n_trials, rollouts.n_samples, rollouts.end_counts(),
-                         float(rollouts.end_time.sum()))
+                         float(rollouts.end_time.sum()),
+                         (int(rollouts.meta.get("mpc_solves", 0)),
+                          int(rollouts.meta.get("mpc_failures", 0))))
     sets = {}
     for set_name, names in members.items():
         ends: Counter[str] = Counter({reason: 0 for reason in END_REASONS})
@@ -268,6 +282,7 @@ def summarise(members: dict[str, list[str]], out_dir: Path, wall: dict[str, floa
             "simulated_s": round(sum(per_map[n][3] for n in names), 1),
             "wall_s": round(sum(wall.get(n, 0.0) for n in names), 1),
             "end_reasons": dict(ends),
+            **qp_report(per_map[n][4] for n in names),
         }
     return {
         "sets": sets,
@@ -275,7 +290,18 @@ def summarise(members: dict[str, list[str]], out_dir: Path, wall: dict[str, floa
         "simulated_s": round(sum(v[3] for v in per_map.values()), 1),
         "wall_s": round(elapsed, 1),
         "terrains_walked": len(wall),
+        **qp_report(v[4] for v in per_map.values()),
     }
+
+
+def qp_report(counts: Iterable[tuple[int, int]]) -> dict:
+    """The stance QPs solved over some maps' kept trials, how many found no solution (the
+    robot then held its last forces), and that share (None with no QP: a virtual-model
+    stance solves none)."""
+    pairs = list(counts)
+    solves, failures = sum(c[0] for c in pairs), sum(c[1] for c in pairs)
+    return {"mpc_solves": solves, "mpc_failures": failures,
+            "mpc_failure_share": round(failures / solves, 6) if solves else None}
 
 
 def main(argv: list[str] | None = None) -> None:

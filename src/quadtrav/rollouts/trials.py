@@ -142,6 +142,7 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
     rows: list[list[np.ndarray]] = []
     end_reason: list[int] = []
     end_time: list[float] = []
+    qp_counts: list[tuple[int, int]] = []  # per trial: the stance QPs solved, and failed
 
     def wanted() -> bool:
         """Whether to start the next trial: the minimum is not met, or the simulated time of
@@ -178,6 +179,7 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
                 rows.append([])
                 end_reason.append(-1)
                 end_time.append(-1.0)
+                qp_counts.append((0, 0))
                 slot_trial[slot], slot_tick[slot] = trial, 0
                 poses[slot], phase[slot] = starts[trial], phases[trial]
                 mask[slot] = True
@@ -205,6 +207,8 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
             trial = slot_trial[slot]
             end_reason[trial] = int(reason[slot])
             end_time[trial] = float(slot_tick[slot] * dt)
+            qp_counts[trial] = (int(batch.controller.mpc_solves[slot]),
+                                int(batch.controller.mpc_failures[slot]))
             if progress is not None:
                 progress(end_time[trial])
         slot_tick += 1
@@ -219,11 +223,13 @@ def walk_terrain(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
     table = np.concatenate([np.asarray(r) for r in rows if r]) if sum(counts) else \
         np.zeros((0, 13))
     durations = np.array(end_time[:n_trials])
+    solves, failures = np.array(qp_counts[:n_trials], dtype=np.int64).reshape(-1, 2).sum(axis=0)
     return TerrainRollouts(
         trial=np.repeat(np.arange(n_trials), counts), t=table[:, 0], pose=table[:, 1:7],
         velocity=table[:, 7:11], command=table[:, 11:13], start=starts[:n_trials],
         phase=phases[:n_trials], group=groups[:n_trials],
         end_reason=np.array(end_reason[:n_trials]), end_time=durations,
         meta={"map": heightmap.name, "trials": n_trials, "samples": int(sum(counts)),
-              "simulated_s": round(float(durations.sum()), 3)},
+              "simulated_s": round(float(durations.sum()), 3),
+              "mpc_solves": int(solves), "mpc_failures": int(failures)},
     )
