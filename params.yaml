@@ -119,7 +119,7 @@ rollouts:
   seed: 0
   sets: [train60, train12, val, test]
   trials_per_map: 24
-  simulated_s_per_map: 320.0
+  simulated_s_per_map: 480.0
   max_trials_per_map: 400
   repeats: 3
   jitter_m: 0.02

@@ -4,11 +4,13 @@
 # map), falls or the simulation blows up. Every map gets at least trials_per_map trials and
 # then more until they add up to simulated_s_per_map: hard maps, where the robot falls
 # within a second or two, would otherwise yield a fraction of the data of easy ones.
-# 60 maps x 320 s = 19,200 s = 384,000 samples at 20 Hz for train60 (paper: ~350,000).
+# 60 maps x 480 s = 28,800 s = 576,000 samples at 20 Hz for train60. Not every sample gets
+# a label (the warm-up, and a window cut short by the trial's end), so 320 s gave 241,604
+# labeled train60 patches; 480 s is for the paper's ~350,000.
 seed: 0
 sets: [train60, train12, val, test]   # a map in several sets is simulated once
 trials_per_map: 24
-simulated_s_per_map: 320.0
+simulated_s_per_map: 480.0
 max_trials_per_map: 400
 repeats: 3          # each seeded start walked this many times (trials share it in turn),
 jitter_m: 0.02      # each from the start offset by up to this in x and y,

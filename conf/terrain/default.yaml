@@ -9,7 +9,7 @@ resolution_m: 0.05
 # MPC trot, which walks much more than the virtual-model trot did: with [0.3, 1] the test set
 # was 76% traversable and hills 99.8% (one class); with [0.5, 1] and hills up to 60 degrees
 # it is 59%, every family between 31% (rough) and 76% (holes). Measured on the test set,
-# rollouts.repeats=3 and 160 s per map (the default walks 320 s).
+# rollouts.repeats=3 and 160 s per map (the default walks 480 s).
 difficulty: [0.5, 1.0]
 
 sets:
