@@ -10,6 +10,7 @@ import contextlib
 import csv
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
@@ -41,6 +42,12 @@ def atomic_open(path: str | Path, mode: str = "wb") -> Iterator[IO[Any]]:
 def write_bytes(path: str | Path, payload: bytes) -> None:
     with atomic_open(path, "wb") as handle:
         handle.write(payload)
+
+
+def copy_file(source: str | Path, target: str | Path) -> None:
+    """Copy ``source``'s bytes onto ``target`` atomically (never a half-copied target)."""
+    with open(source, "rb") as src, atomic_open(target) as dst:
+        shutil.copyfileobj(src, dst)
 
 
 def write_text(path: str | Path, text: str) -> None:

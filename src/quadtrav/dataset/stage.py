@@ -39,11 +39,10 @@ from quadtrav.dataset.rules import Walked, compare_rules, deciding_d
 from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
 from quadtrav.heightmap import SUFFIX, Heightmap
-from quadtrav.npz import load_npz
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.records import TerrainRollouts
-from quadtrav.rollouts.stage import code_hash, config_hash, robot_config, terrains_of
+from quadtrav.rollouts.stage import code_hash, config_hash, robot_config, terrains_of, walked_with
 
 TERRAIN_DIR = Path("data/terrains")
 ROLLOUT_DIR = Path("data/rollouts")
@@ -153,8 +152,7 @@ def check_walked_as_configured(files: dict[str, Path], rollout_dir: Path, robot:
     code = code_hash()
     for name, heightmap_file in files.items():
         rollout_file = rollout_dir / f"{name}{SUFFIX}"
-        _, meta = load_npz(rollout_file, "rollout file", ())
-        if meta.get("config_hash") != config_hash(heightmap_file, robot, rollouts, code):
+        if walked_with(rollout_file) != config_hash(heightmap_file, robot, rollouts, code):
             raise QuadtravError(rollout_file, "walked from another heightmap, robot or "
                                 "rollouts settings or code than params.yaml and src/ give now "
                                 "(run `dvc repro rollouts`)")

@@ -92,17 +92,14 @@ def reuse_ablation_seed(training: DictConfig, where: str | Path, cell: str, stem
     the ablation seed at ``stem`` (``data/ablation/<cell>/s<seed>``), in an MLflow run of its
     own (begun at ``started``, ``time.time()``) that names the seed's run; returns the
     seed's training metrics."""
-    import shutil
-
-    from quadtrav.atomic import atomic_open
+    from quadtrav.atomic import copy_file
     from quadtrav.config import flatten
 
     out = models_dir / name
     for source, target in ((stem / "best.ckpt", out / "best.ckpt"),
                            (stem.with_name(f"{stem.name}_curves.csv"),
                             reports_dir / f"{name}_curves.csv")):
-        with open(source, "rb") as src, atomic_open(target) as dst:
-            shutil.copyfileobj(src, dst)
+        copy_file(source, target)
     metrics = json.loads(stem.with_suffix(".json").read_text())
     try:
         seed_run = json.loads((stem / "run.json").read_text())["run_id"]

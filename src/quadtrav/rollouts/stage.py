@@ -37,6 +37,7 @@ from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
 from quadtrav.fingerprint import code_sha256, file_sha256, fingerprint
 from quadtrav.heightmap import SUFFIX, Heightmap
+from quadtrav.npz import load_npz
 from quadtrav.parallel import worker_pool
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
@@ -139,10 +140,18 @@ def section_from_dict(cfg_dict: dict) -> RolloutsConfig:
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(RolloutsConfig), cfg_dict))
 
 
+def walked_with(rollout_file: Path) -> str | None:
+    """The :func:`config_hash` a trajectory file was walked with, read from its metadata
+    alone (files are written atomically, so a readable one is whole); an unreadable file is
+    one :class:`QuadtravError` naming it."""
+    _, meta = load_npz(rollout_file, "rollout file", ())
+    return meta.get("config_hash")
+
+
 def is_done(out_file: Path, digest: str) -> bool:
-    """Whether ``out_file`` is a complete trajectory file made with this exact config."""
+    """Whether ``out_file`` is a trajectory file made with this exact config."""
     try:
-        return TerrainRollouts.load(out_file).meta.get("config_hash") == digest
+        return walked_with(out_file) == digest
     except QuadtravError:
         return False
 
