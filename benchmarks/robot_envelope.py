@@ -1,7 +1,7 @@
 """The quadruped's capability envelope: how far the blind trot controller gets in 10 s on
 single terrain features of increasing difficulty.
 
-    python benchmarks/robot_envelope.py [--seeds 10] [--out reports/robot]
+    python benchmarks/robot_envelope.py [override ...] [--seeds 10] [--out DIR]
 
 Every run commands the rollout stage's forward speed (0.45 m/s, no turning) for 10 s from a
 start 1.5 m before the feature, in a 5 m wide corridor of heightmap terrain (0.05 m
@@ -379,13 +379,19 @@ def main() -> None:
     parser.add_argument("--endurance-minutes", type=float, default=100.0,
                         help="robot-minutes walked on flat ground for the no-fall check "
                              "(0 skips it)")
-    parser.add_argument("--out", type=Path, default=ROOT / "reports" / "robot")
+    parser.add_argument("overrides", nargs="*",
+                        help="Hydra overrides of conf/, e.g. robot.gait.swing_height=0.24")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="where envelope.{json,png} go (default reports/robot, or "
+                             "build/envelope with overrides, so the committed one stays)")
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error("--seeds must be at least 1")
+    if args.out is None:
+        args.out = ROOT / ("build/envelope" if args.overrides else "reports/robot")
 
     wall_start = time.perf_counter()
-    composed = compose()
+    composed = compose(args.overrides)
     robot = RobotConfig.from_dict(OmegaConf.to_container(composed.robot, resolve=True))
     rollouts = section(composed, "rollouts", RolloutsConfig)
 
@@ -419,6 +425,7 @@ def main() -> None:
         "fall_criteria": {"body_touches_terrain": True,
                           "max_tilt_deg": rollouts.end.max_tilt_deg},
         "robot": robot.name, "robot_mass_kg": round(robot.total_mass, 3),
+        "overrides": list(args.overrides),
     }
     report["wall_time_s"] = {**timings, "total": round(time.perf_counter() - wall_start, 2)}
     args.out.mkdir(parents=True, exist_ok=True)
