@@ -39,6 +39,11 @@ def test_walks_every_unique_terrain_once_and_summarises(tiny_project: Path):
         assert sum(stats["end_reasons"].values()) == stats["trials"]
         assert 0 < stats["simulated_s"] <= stats["trials"] * 3.0
         assert stats["samples"] >= stats["simulated_s"] * 20 * 0.9
+        # one stance QP per robot every mpc.decimation control ticks (50 Hz at the defaults)
+        assert stats["mpc_solves"] >= stats["simulated_s"] * 50 * 0.95
+        assert 0 <= stats["mpc_failures"] <= stats["mpc_solves"]
+    assert summary["mpc_solves"] == sum(TerrainRollouts.load(p).meta["mpc_solves"]
+                                        for p in (tiny_project / "data/rollouts").glob("*.npz"))
     assert summary["samples"] == sum(TerrainRollouts.load(p).n_samples
                                      for p in (tiny_project / "data/rollouts").glob("*.npz"))
     assert "sim-s per wall-s" in result.stderr
