@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from quadtrav.dataset.config import SamePatch
-from quadtrav.dataset.repeats import disagreement, hard_label, success_fraction
+from quadtrav.dataset.labels import fall_ahead
+from quadtrav.dataset.repeats import (
+    disagreement,
+    disagreement_by_fall,
+    hard_label,
+    success_fraction,
+)
 from quadtrav.rollouts.records import TerrainRollouts
 
 SAMPLES = 10  # per trial, at the same times
@@ -106,3 +112,30 @@ def test_patch_labels_keep_own_p_walks_and_the_majority():
     np.testing.assert_array_equal(kept.label, 1)  # the third walk is outvoted
     assert kept.label.dtype == np.int8 and kept.p.dtype == np.float32
     np.testing.assert_array_equal(kept.outcome, own)
+
+
+def test_disagreement_splits_by_how_many_walks_fall_within_the_window():
+    """Three repeats over the same patches, a sample per 0.05 s, a 0.2 s window: walk 1 falls
+    at 0.47 s (its fall lies ahead of samples 6-9), walk 2 at 0.42 s (samples 5-9; its last
+    sample is not labeled), walk 3 walks on. Walk 1 is labeled 0 at samples 7-9, walk 2 at
+    5-8, walk 3 at sample 0 only (a stall no fall decides)."""
+    rollouts = walks([(0, 0)] * 3, [0, 0, 0])
+    rollouts.end_reason = np.array([2, 2, 1])  # fell, fell, left the map
+    rollouts.end_time = np.array([0.47, 0.42, 0.5])
+    ahead = fall_ahead(rollouts, 0.2)
+    np.testing.assert_array_equal(ahead, np.concatenate(
+        [np.arange(SAMPLES) >= 6, np.arange(SAMPLES) >= 5, np.zeros(SAMPLES, bool)]))
+    own = outcomes(1, 1, 1)
+    own[7:SAMPLES] = 0
+    own[SAMPLES + 5: 2 * SAMPLES - 1] = 0
+    own[2 * SAMPLES - 1] = -1
+    own[2 * SAMPLES] = 0
+    split = disagreement_by_fall(rollouts, own, TOL, ahead)
+    # pairs (1, 2) at samples 0-8: neither 0-4, one at 5 (differs), both 6-8 (6 differs);
+    # (1, 3) at 0-9: neither 0-5 (0 differs), one 6-9 (7-9 differ);
+    # (2, 3) at 0-8: neither 0-4 (0 differs), one 5-8 (all differ)
+    assert {k: (v.pairs, v.disagree) for k, v in split.items()} == {
+        "neither": (5 + 6 + 5, 0 + 1 + 1), "one": (1 + 4 + 4, 1 + 3 + 4), "both": (3, 1)}
+    single, _ = disagreement(rollouts, own, TOL)
+    assert sum(v.pairs for v in split.values()) == single.pairs == 28
+    assert sum(v.disagree for v in split.values()) == single.disagree == 11

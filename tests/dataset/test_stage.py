@@ -40,6 +40,21 @@ def test_one_file_per_set_split_by_terrain(project: Path):
     assert sets["train12"].meta["terrains"] == first12  # tiny: train12 is train60's first 2
     assert 0.3 < report["calibration"]["flat_speed_mps"] <= 0.45
     assert (project / "reports/dataset/examples.png").stat().st_size > 10_000
+    # where d comes from: the split by falls in the window covers every pair once
+    for repeatability in [report["repeatability"]] + [
+            stats["repeatability"] for stats in report["sets"].values()]:
+        split, single = repeatability["by_fall"], repeatability["single"]
+        assert sum(part["pairs"] for part in split.values()) == single["pairs"]
+        if not single["pairs"]:
+            continue
+        disagreeing = sum(round(part["d"] * part["pairs"]) for part in split.values()
+                          if part["pairs"])
+        assert disagreeing == round(single["d"] * single["pairs"])
+        if disagreeing:
+            assert sum(part["share_of_disagreements"] for part in split.values()) == \
+                pytest.approx(1.0, abs=1e-3)
+    assert report["repeatability"]["single"]["pairs"] > 0  # the tiny project walks repeats
+    assert (project / "reports/dataset/repeatability.png").stat().st_size > 10_000
 
 
 def test_undersampling_equalises_the_training_sets_only(project: Path):

@@ -9,6 +9,7 @@ from matplotlib.figure import Figure
 from quadtrav.dataset.config import PatchConfig
 from quadtrav.dataset.patches import patch_offsets
 from quadtrav.dataset.records import PatchSet
+from quadtrav.dataset.repeats import FALL_CLASSES
 
 
 def examples_figure(patch_set: PatchSet, cfg: PatchConfig, per_class: int = 8,
@@ -39,13 +40,16 @@ def examples_figure(patch_set: PatchSet, cfg: PatchConfig, per_class: int = 8,
 
 
 def repeatability_figure(report: dict) -> Figure:
-    """Pair disagreement d per family and set, with the accuracy ceiling it implies."""
+    """Pair disagreement d per family and set, with the accuracy ceiling it implies; and
+    where d comes from: each family's d split by how many of a pair's two walks fall within
+    the label window (over every set but train12, a subset of train60)."""
     sets = [name for name, stats in report["sets"].items() if stats["repeatability"]["single"]
             ["pairs"]]
     families = sorted({f for name in sets for f in report["sets"][name]["repeatability"]
                        ["families"]})
-    fig, ax = plt.subplots(figsize=(1.1 * len(families) * max(len(sets), 1) / 2 + 4, 4.2),
-                           constrained_layout=True)
+    fig, (ax, split_ax) = plt.subplots(
+        2, 1, figsize=(0.6 * len(families) * max(len(sets), 1) / 2 + 6, 8.6),
+        constrained_layout=True)
     width = 0.8 / max(len(sets), 1)
     for k, name in enumerate(sets):
         per_family = report["sets"][name]["repeatability"]["families"]
@@ -56,15 +60,41 @@ def repeatability_figure(report: dict) -> Figure:
                label=f"{name}: d = {100 * overall['d']:.1f}% "
                      f"(ceiling {100 * overall['ceiling'][0]:.0f}-"
                      f"{100 * overall['ceiling'][1]:.0f}%)")
-    ax.set_xticks(np.arange(len(families)))
-    ax.set_xticklabels(families)
-    ax.set_ylabel("pair disagreement d (%)")
-    ax.axhline(3.0, color="0.4", ls=":", lw=1)
     ax.set_title("Label repeatability: of pairs of walks over the same patch, the share with "
                  "different labels\n(a classifier's accuracy on such labels is at most "
                  "1 - d/2, at least 1 - d for the best one)", fontsize=10)
     ax.legend(fontsize=8)
-    ax.grid(axis="y", alpha=0.3)
+
+    held = report["repeatability"]
+    columns = families + ["all"]
+    bottom = np.zeros(len(columns))
+    words = {"neither": "no fall in the label window", "one": "one of the two walks fell",
+             "both": "both walks fell"}
+    colours = {"neither": "0.7", "one": "tab:red", "both": "tab:purple"}
+    for cls in FALL_CLASSES:
+        share = []
+        for column in columns:
+            stats = held if column == "all" else held["families"].get(column)
+            if not stats or not stats["single"] or not stats["single"]["pairs"]:
+                share.append(0.0)
+                continue
+            part = stats["by_fall"][cls]
+            share.append((part["d"] or 0.0) * part["pairs"] / stats["single"]["pairs"])
+        split_ax.bar(np.arange(len(columns)), 100 * np.array(share), 0.6, bottom=100 * bottom,
+                     color=colours[cls], label=words[cls])
+        bottom += np.array(share)
+    split_ax.set_xticks(np.arange(len(columns)))
+    split_ax.set_xticklabels(columns)
+    split_ax.set_title("Where d comes from: the disagreeing pairs by how many of their two "
+                       "walks fall\nwithin the label window after the patch (every set but "
+                       "train12)", fontsize=10)
+    split_ax.legend(fontsize=8)
+    for axis in (ax, split_ax):
+        axis.set_ylabel("pair disagreement d (%)")
+        axis.axhline(3.0, color="0.4", ls=":", lw=1)
+        axis.grid(axis="y", alpha=0.3)
+    ax.set_xticks(np.arange(len(families)))
+    ax.set_xticklabels(families)
     return fig
 
 

@@ -36,6 +36,14 @@ class Labels:
     label: np.ndarray
 
 
+def fall_ahead(rollouts: TerrainRollouts, window_s: float) -> np.ndarray:
+    """Per sample (M,): whether its trial ends in a fall within ``window_s`` after it, so
+    that the fall decides the sample's label (time reference) or can (distance reference)."""
+    trial = rollouts.trial
+    return (rollouts.end_reason[trial] == FELL) & (
+        rollouts.t.astype(np.float64) + window_s >= rollouts.end_time[trial])
+
+
 def window_advancement(rollouts: TerrainRollouts, trial: int, steps: int) -> tuple[
         np.ndarray, np.ndarray, np.ndarray]:
     """For one trial: its sample rows, each sample's advancement along its heading over the
@@ -72,6 +80,7 @@ def label_samples(rollouts: TerrainRollouts, cfg: LabelConfig, flat_advancement:
                          f"not '{cfg.reference}'")
     steps = int(round(cfg.window_s * record_hz))
     threshold = cfg.threshold_share * flat_advancement
+    ahead = fall_ahead(rollouts, cfg.window_s)
     rows_out, advance_out, label_out = [], [], []
     for trial in range(rollouts.n_trials):
         reason = rollouts.end_reason[trial]
@@ -79,7 +88,7 @@ def label_samples(rollouts: TerrainRollouts, cfg: LabelConfig, flat_advancement:
             continue
         rows, advancement, complete = window_advancement(rollouts, trial, steps)
         t = rollouts.t[rows].astype(np.float64)
-        falls_in_window = (reason == FELL) & (t + cfg.window_s >= rollouts.end_time[trial])
+        falls_in_window = ahead[rows]
         if cfg.reference == "time":
             label = (advancement >= threshold) & ~falls_in_window
             decided = complete | falls_in_window

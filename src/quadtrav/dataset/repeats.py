@@ -22,6 +22,13 @@ where a group has four or more repeats, on majorities: the group's first ``R // 
 and its next ``R // 2`` each give a hard label from their own walks only, and pairs compare
 one half's label with the other's (``halves``), which is what d is for labels that are
 majorities of ``R // 2`` walks.
+
+Where single walks disagree is told by :func:`disagreement_by_fall`: the pairs split by how
+many of their two walks fall within the label window after the sample (``neither``,
+``one``, ``both``). Disagreement among pairs that no fall decides is the terrain-and-gait
+part; a pair of which one walk falls is a flipped outcome; a pair of which both fall is
+where the fall happened (the samples just before each fall are not traversable, and the
+falls lie a little apart).
 """
 
 from __future__ import annotations
@@ -60,10 +67,22 @@ class Disagreement:
                 "ceiling": [round(1.0 - d, 4), round(1.0 - d / 2.0, 4)]}
 
 
+FALL_CLASSES = ("neither", "one", "both")
+"""How many of a pair's two walks fall within the label window after the sample."""
+
+
 def groups_of(rollouts: TerrainRollouts) -> Iterator[np.ndarray]:
     """The trial indices of each group (repeats of one start), in walking order."""
     for group in np.unique(rollouts.group):
         yield np.flatnonzero(rollouts.group == group)
+
+
+def repeat_pairs(rollouts: TerrainRollouts) -> Iterator[tuple[int, int]]:
+    """Every pair (a, b), a before b, of two trials of one group."""
+    for group in groups_of(rollouts):
+        for i, a in enumerate(group):
+            for b in group[i + 1:]:
+                yield int(a), int(b)
 
 
 def same_patch_rows(rollouts: TerrainRollouts, outcome: np.ndarray, a: int, b: int,
@@ -110,11 +129,10 @@ def disagreement(rollouts: TerrainRollouts, outcome: np.ndarray,
     """Pair disagreement of single walks, and of half-group majorities (None where no group
     has four repeats), over the groups."""
     single, halves, any_halves = Disagreement(), Disagreement(), False
+    for a, b in repeat_pairs(rollouts):
+        ia, ib = same_patch_rows(rollouts, outcome, a, b, tol)
+        single += Disagreement(len(ia), int((outcome[ia] != outcome[ib]).sum()))
     for group in groups_of(rollouts):
-        for i, a in enumerate(group):
-            for b in group[i + 1:]:
-                ia, ib = same_patch_rows(rollouts, outcome, a, b, tol)
-                single += Disagreement(len(ia), int((outcome[ia] != outcome[ib]).sum()))
         half = len(group) // 2
         if half < 2:
             continue
@@ -127,6 +145,22 @@ def disagreement(rollouts: TerrainRollouts, outcome: np.ndarray,
                 ia, ib = same_patch_rows(rollouts, outcome, a, b, tol)
                 halves += Disagreement(len(ia), int((majority[ia] != majority[ib]).sum()))
     return single, (halves if any_halves else None)
+
+
+def disagreement_by_fall(rollouts: TerrainRollouts, outcome: np.ndarray, tol: SamePatch,
+                         fall_ahead: np.ndarray) -> dict[str, Disagreement]:
+    """The pair disagreement of single walks split by :data:`FALL_CLASSES`: whether neither,
+    one or both of a pair's walks fall within the label window after the sample
+    (``fall_ahead``, per sample, from :func:`quadtrav.dataset.labels.fall_ahead`). The three
+    add up to :func:`disagreement`'s ``single``."""
+    split = {name: Disagreement() for name in FALL_CLASSES}
+    for a, b in repeat_pairs(rollouts):
+        ia, ib = same_patch_rows(rollouts, outcome, a, b, tol)
+        falls = fall_ahead[ia].astype(int) + fall_ahead[ib].astype(int)
+        differ = outcome[ia] != outcome[ib]
+        for k, name in enumerate(FALL_CLASSES):
+            split[name] += Disagreement(int((falls == k).sum()), int(differ[falls == k].sum()))
+    return split
 
 
 @dataclass

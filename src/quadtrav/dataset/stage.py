@@ -31,10 +31,16 @@ from quadtrav.config import flatten, load_params, run_stage, section
 from quadtrav.dataset.calibrate import advancement_on, calibration_of, flat_walk
 from quadtrav.dataset.config import DatasetConfig
 from quadtrav.dataset.figure import examples_figure, repeatability_figure, rules_figure
-from quadtrav.dataset.labels import REFERENCES, label_samples
+from quadtrav.dataset.labels import REFERENCES, fall_ahead, label_samples
 from quadtrav.dataset.patches import extract
 from quadtrav.dataset.records import PatchSet
-from quadtrav.dataset.repeats import Disagreement, disagreement, patch_labels
+from quadtrav.dataset.repeats import (
+    FALL_CLASSES,
+    Disagreement,
+    disagreement,
+    disagreement_by_fall,
+    patch_labels,
+)
 from quadtrav.dataset.rules import Walked, compare_rules, deciding_d
 from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
@@ -62,12 +68,14 @@ def terrain_patches(name: str, heightmap_file: Path, rollout_dir: Path, cfg: Dat
     labels = label_samples(rollouts, cfg.label, flat, record_hz)
     kept = patch_labels(rollouts, labels, cfg.same_patch)
     single, halves = disagreement(rollouts, kept.outcome, cfg.same_patch)
+    by_fall = disagreement_by_fall(rollouts, kept.outcome, cfg.same_patch,
+                                   fall_ahead(rollouts, cfg.label.window_s))
     pose = rollouts.pose[labels.rows].astype(np.float64)
     patches = extract(heightmap, pose[:, 0], pose[:, 1], pose[:, 5], cfg.patch)
     return {
         "patches": patches.astype(np.float16),
         "label": kept.label, "own": kept.own, "p": kept.p, "walks": kept.walks,
-        "single": single, "halves": halves,
+        "single": single, "halves": halves, "by_fall": by_fall,
         "advancement": labels.advancement.astype(np.float32),
         "pose": pose[:, [0, 1, 5]].astype(np.float32),
         "family": str(heightmap.meta.get("family", "unknown")),
@@ -124,21 +132,39 @@ def balance_report(patch_set: PatchSet, natural: PatchSet) -> dict:
             "natural": class_balance(natural.label)}
 
 
+def fall_split_report(parts: list[dict]) -> dict:
+    """Where single walks disagree (:func:`~quadtrav.dataset.repeats.disagreement_by_fall`
+    summed over ``parts``): per class of pair, its pairs, its own d, and its share of all the
+    disagreeing pairs (the shares add up to 1)."""
+    split = {name: sum((p["by_fall"][name] for p in parts), Disagreement())
+             for name in FALL_CLASSES}
+    disagreeing = sum(part.disagree for part in split.values())
+    return {name: {"pairs": part.pairs,
+                   "d": round(part.d, 4) if part.pairs else None,
+                   "share_of_disagreements": round(part.disagree / disagreeing, 4)
+                   if disagreeing else None}
+            for name, part in split.items()}
+
+
 def repeatability_report(names: list[str], per_terrain: dict[str, dict]) -> dict:
     """Pair disagreement over some terrains: overall and per family, of single walks and
-    (where there are four or more repeats) of half-group majorities; and the mean number
-    of walks behind a patch's label."""
+    (where there are four or more repeats) of half-group majorities, and the single walks'
+    split by how many of a pair's walks fall within the label window (``by_fall``); and the
+    mean number of walks behind a patch's label."""
     def summed(parts: list[dict], key: str) -> dict | None:
         found = [p[key] for p in parts if p[key] is not None]
         return sum(found, Disagreement()).report() if found else None
 
+    def of_parts(parts: list[dict]) -> dict:
+        return {"single": summed(parts, "single"), "halves": summed(parts, "halves"),
+                "by_fall": fall_split_report(parts)}
+
     parts = [per_terrain[n] for n in names]
     families = sorted({p["family"] for p in parts})
     walks = np.concatenate([p["walks"] for p in parts])
-    return {"single": summed(parts, "single"), "halves": summed(parts, "halves"),
+    return {**of_parts(parts),
             "mean_walks": round(float(walks.mean()), 3) if len(walks) else None,
-            "families": {f: {"single": summed([p for p in parts if p["family"] == f], "single"),
-                             "halves": summed([p for p in parts if p["family"] == f], "halves")}
+            "families": {f: of_parts([p for p in parts if p["family"] == f])
                          for f in families}}
 
 
@@ -223,6 +249,9 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         lambda rule: advancement_on(walk, rule, rollouts_cfg.record_hz)["flat_advancement_m"],
         rollouts_cfg.record_hz, cfg.same_patch)
     print(rules_summary(report["label_rules"]))
+    for set_name, stats in report["sets"].items():
+        if stats["repeatability"]["single"]["pairs"]:
+            print(f"dataset: {set_name} {fall_split_summary(stats['repeatability'])}")
     write_json(metrics_file, report)
     first = next(iter(sets.values()))
     save_png(examples_figure(first, cfg.patch), figure_file)
@@ -241,6 +270,9 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
                                 f"{set_name}.traversable_share": stats["traversable_share"]})
             if stats["repeatability"]["single"]["d"] is not None:  # label repeatability
                 mlflow.log_metric(f"{set_name}.label_d", stats["repeatability"]["single"]["d"])
+                mlflow.log_metrics({f"{set_name}.label_d_{name}_fell": part["d"]
+                                    for name, part in stats["repeatability"]["by_fall"].items()
+                                    if part["d"] is not None})
         mlflow.log_artifact(str(figure_file.parent / "label_rules.png"), artifact_path="figures")
         mlflow.log_metric("wall_s", seconds)
         mlflow.log_artifact(str(metrics_file))
@@ -302,6 +334,17 @@ def set_summary(stats: dict) -> str:
         line += (f", undersampled from {natural['samples']}, "
                  f"{100 * natural['traversable_share']:.0f}%")
     return line + ")"
+
+
+def fall_split_summary(repeatability: dict) -> str:
+    """``label d 8.5%; pairs with no fall in the window 2.6% (...)``: where d comes from."""
+    words = {"neither": "no fall in the window", "one": "one walk fell",
+             "both": "both fell"}
+    parts = [f"{words[name]} {100 * part['d']:.1f}% of {part['pairs']:,} pairs "
+             f"({100 * part['share_of_disagreements']:.0f}% of disagreements)"
+             for name, part in repeatability["by_fall"].items()
+             if part["d"] is not None and part["share_of_disagreements"] is not None]
+    return f"label d {100 * repeatability['single']['d']:.1f}%: " + "; ".join(parts)
 
 
 def main(argv: list[str] | None = None) -> None:
