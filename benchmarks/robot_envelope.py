@@ -33,8 +33,8 @@ between them; it reports the falls and the largest roll and pitch.
 The robot and rollout parameters are composed from ``conf/`` like the pipeline's. All runs
 of one terrain type are stepped together in one :class:`quadtrav.robot.RobotBatch`. Writes
 ``envelope.json`` (every number) and ``envelope.png`` (distance vs feature size, four panels)
-to ``--out`` and prints a summary table and the wall time (about 4 minutes on two cores, plus
-the endurance run: 17 minutes when the cores were shared with another job).
+to ``--out`` and prints a summary table and the wall time (about 2 minutes on two cores, plus
+the endurance run: 4 minutes; 21 minutes in all when the cores were shared with another job).
 """
 
 from __future__ import annotations
