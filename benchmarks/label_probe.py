@@ -10,9 +10,10 @@ instead of a whole ``dvc repro``.
 Copies ``conf/`` into a scratch project ``build/label_probe/NAME``, composes its
 params.yaml from the overrides (plus ``rollouts.sets``/``dataset.sets`` = val and test and
 ``rollouts.simulated_s_per_map`` = ``--seconds``), runs the three stages there with this
-checkout's code, and prints, per set, the labeled samples, the traversable share and the
-pair disagreement d of single walks (overall and per family), then d and the traversable
-share of every candidate label rule (``dataset.rules``). It writes the same to
+checkout's code, and prints, per set, the labeled samples, the traversable share, the
+pair disagreement d of single walks (overall and per family, and split by how many of a
+pair's walks fall within the label window) and the share of trials that fell, then d and
+the traversable share of every candidate label rule (``dataset.rules``). It writes the same to
 ``build/label_probe/NAME/probe.json``.
 
 Compare probes made at the same ``--seconds`` only: a smaller budget walks fewer starts, so
@@ -32,6 +33,8 @@ import sys
 import time
 from pathlib import Path
 
+from quadtrav.dataset.repeats import FALL_CLASSES
+
 ROOT = Path(__file__).resolve().parents[1]
 STAGES = ("quadtrav.terrain", "quadtrav.rollouts", "quadtrav.dataset")
 SETS = ("val", "test")
@@ -46,17 +49,19 @@ def run(module: str, cwd: Path, log: Path) -> None:
         sys.exit(f"error: {module} failed in {cwd} ({tail[0]}); its output is in {log}")
 
 
-def summary(report: dict) -> dict:
-    """Per set: samples, traversable share, d and pairs overall and per family; per rule:
-    d and share per set."""
+def summary(report: dict, rollouts: dict) -> dict:
+    """Per set: samples, traversable share, d and pairs overall and per family, where d comes
+    from (``by_fall``) and the share of trials that fell; per rule: d and share per set."""
     sets = {}
     for name in SETS:
         stats = report["sets"][name]
         rep = stats["repeatability"]
+        walked = rollouts["sets"][name]
         sets[name] = {
             "samples": stats["samples"], "traversable": stats["traversable_share"],
             "d": rep["single"]["d"], "pairs": rep["single"]["pairs"],
-            "mean_walks": rep["mean_walks"],
+            "mean_walks": rep["mean_walks"], "by_fall": rep["by_fall"],
+            "fell_share": round(walked["end_reasons"]["fell"] / max(walked["trials"], 1), 4),
             "families": {f: {"traversable": stats["families"][f]["traversable_share"],
                              "d": v["single"]["d"], "pairs": v["single"]["pairs"]}
                          for f, v in rep["families"].items()}}
@@ -75,7 +80,11 @@ def show(name: str, probe: dict) -> None:
           f"{probe['seconds']:g} simulated s per map, {probe['wall_s']:.0f} s wall")
     for set_name, s in probe["sets"].items():
         print(f"  {set_name}: {s['samples']} labeled, {percent(s['traversable'])} traversable,"
-              f" d {percent(s['d'])} ({s['pairs']} pairs, {s['mean_walks']:.2f} walks a patch)")
+              f" d {percent(s['d'])} ({s['pairs']} pairs, {s['mean_walks']:.2f} walks a patch),"
+              f" {percent(s['fell_share'])} of trials fell")
+        print("    d by how many of a pair's walks fall within the label window: " + ", ".join(
+            f"{cls} {percent(s['by_fall'][cls]['d'])} ({s['by_fall'][cls]['pairs']} pairs)"
+            for cls in FALL_CLASSES))
         for family, f in s["families"].items():
             print(f"    {family:8s} {percent(f['traversable'])} traversable, d {percent(f['d'])}"
                   f" ({f['pairs']} pairs)")
@@ -115,8 +124,9 @@ def main() -> None:
         print(f"{args.name}: {module} ...", flush=True)
         run(module, scratch, scratch / f"{module.rsplit('.', 1)[1]}.log")
     report = json.loads((scratch / "reports" / "dataset.json").read_text())
+    rollouts = json.loads((scratch / "reports" / "rollouts.json").read_text())
     probe = {"overrides": args.overrides, "seconds": args.seconds,
-             "wall_s": round(time.perf_counter() - started, 1), **summary(report)}
+             "wall_s": round(time.perf_counter() - started, 1), **summary(report, rollouts)}
     (scratch / "probe.json").write_text(json.dumps(probe, indent=2, sort_keys=True) + "\n")
     show(args.name, probe)
 
