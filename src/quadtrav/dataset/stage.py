@@ -337,7 +337,8 @@ def set_summary(stats: dict) -> str:
 
 
 def fall_split_summary(repeatability: dict) -> str:
-    """``label d 8.5%; pairs with no fall in the window 2.6% (...)``: where d comes from."""
+    """``label d 8.5%: no fall in the window 3.3% of 35,258 pairs (29% of disagreements);
+    one walk fell ...; both fell ...``: where a set's d comes from, in brief."""
     words = {"neither": "no fall in the window", "one": "one walk fell",
              "both": "both fell"}
     parts = [f"{words[name]} {100 * part['d']:.1f}% of {part['pairs']:,} pairs "
