@@ -112,13 +112,19 @@ def main() -> None:
     loaded = load_params(params, [])
     cfg = section(loaded, "dataset", DatasetConfig, where=params)
     record_hz = section(loaded, "rollouts", RolloutsConfig, where=params).record_hz
-    calibration = json.loads((ROOT / "reports/dataset.json").read_text())["calibration"]
-    index = json.loads((ROOT / "data/terrains/index.json").read_text())
+    needed = [ROOT / "reports/dataset.json", ROOT / "data/terrains/index.json"]
+    missing = [str(path.relative_to(ROOT)) for path in needed if not path.is_file()]
+    if missing:
+        parser.error(f"{', '.join(missing)} missing: run `dvc repro dataset` first")
+    calibration = json.loads(needed[0].read_text())["calibration"]
+    index = json.loads(needed[1].read_text())
     if args.set not in index:
         parser.error(f"no set '{args.set}' in data/terrains/index.json")
     families = defaultdict(list)
     for entry in index[args.set]:
         path = ROOT / "data/rollouts" / f"{entry['name']}{SUFFIX}"
+        if not path.is_file():
+            parser.error(f"{path.relative_to(ROOT)} missing: run `dvc repro dataset` first")
         rollouts = TerrainRollouts.load(path)
         families[entry.get("family", "unknown")].append(fall_anatomy(
             rollouts, cfg, calibration["flat_advancement_m"], record_hz, args.upright_deg))
