@@ -45,9 +45,9 @@ def fall_anatomy(rollouts: TerrainRollouts, cfg: DatasetConfig, flat_m: float,
                  record_hz: float, upright_deg: float) -> dict:
     """The fall figures of one terrain's rollouts (sums and lists, to be pooled)."""
     fell = rollouts.end_reason == FELL
-    last = np.array([rollouts.samples_of(i).stop - 1 for i in range(rollouts.n_trials)])
-    has_samples = last >= np.array([rollouts.samples_of(i).start
-                                    for i in range(rollouts.n_trials)])
+    rows = [rollouts.samples_of(i) for i in range(rollouts.n_trials)]
+    last = np.array([part.stop - 1 for part in rows])
+    has_samples = np.array([part.stop > part.start for part in rows])
     tilt = np.degrees(np.abs(rollouts.pose[np.maximum(last, 0), 3:5])).max(axis=1)
     counted = fell & has_samples
     labels = label_samples(rollouts, cfg.label, flat_m, record_hz)
