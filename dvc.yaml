@@ -102,6 +102,7 @@ stages:
       - rollouts.yaw_rate
       - rollouts.record_hz
       - rollouts.end
+      - evaluate.test_set   # the held-out set, refused in dataset.rules.sets
     outs:
       - data/datasets
     metrics:

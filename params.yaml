@@ -136,7 +136,7 @@ dataset:
   sets: [train60, train12, val, test]
   label: {window_s: 2.0, threshold_share: 0.6, reference: distance, warmup_s: 1.0}
   rules:
-    sets: [val, test]
+    sets: [val, train60]
     traversable_range: [0.35, 0.7]
     candidates:
     - {window_s: 1.5, threshold_share: 0.5, reference: time}

@@ -19,7 +19,9 @@ label:
 # every set (every set's class balance must stay in range; only the first set's d
 # decides); the report says whether it is dataset.label (it never switches by itself).
 rules:
-  sets: [val, test]      # d compared on val; the class balance checked on both
+  # d compared on val; the class balance checked on val and train60. Never the held-out
+  # set (evaluate.test_set): the stage refuses it, so the test set chooses nothing.
+  sets: [val, train60]
   traversable_range: [0.35, 0.70]
   candidates:
     - {window_s: 1.5, threshold_share: 0.5, reference: time}      # IDSIA's rule

@@ -35,6 +35,8 @@ def test_one_file_per_set_split_by_terrain(project: Path):
         assert report["sets"][name]["traversable_share"] == pytest.approx(
             patch_set.traversable_share, abs=1e-4)
     held_out = {t for name in ("val", "test") for t in sets[name].meta["terrains"]}
+    for patch_set in sets.values():  # each sample points to its trial and start
+        assert (patch_set.trial >= 0).all() and (patch_set.group >= 0).all()
     assert not held_out & set(sets["train60"].meta["terrains"])
     first12 = sets["train60"].meta["terrains"][:2]
     assert sets["train12"].meta["terrains"] == first12  # tiny: train12 is train60's first 2
@@ -135,6 +137,7 @@ def test_label_rules_are_compared_and_reported(project: Path):
 @pytest.mark.parametrize(("override", "key", "problem"), [
     ("dataset.label.reference=sideways", "dataset.label.reference", "must be one of time"),
     ("dataset.rules.sets=[train60,nope]", "dataset.rules.sets", "nope is not"),
+    ("dataset.rules.sets=[val,test]", "dataset.rules.sets", "held-out set 'test'"),
 ])
 def test_bad_label_rules_are_named(project: Path, override: str, key: str, problem: str):
     result = run_module("quadtrav.dataset", override, cwd=project)

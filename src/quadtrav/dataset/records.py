@@ -14,6 +14,10 @@ Readable with ``numpy.load``:
 - ``terrain``: int16 (N,), index into ``meta["terrains"]``;
 - ``family``: int16 (N,), index into ``meta["families"]``;
 - ``pose``: float32 (N, 3), x, y, yaw of the robot when the patch was taken;
+- ``trial``: int32 (N,), the trial of the terrain's rollouts the sample was recorded in,
+  and ``group``: int32 (N,), that trial's seeded start (its repeats share it); -1 where a
+  set was built without rollouts to point to. Protocols that hold out whole trajectories
+  split by them (:mod:`quadtrav.protocols.splits`);
 
 and ``meta``: set name, patch geometry, label settings, terrain and family names, and the
 hash of the inputs it was built from.
@@ -31,7 +35,10 @@ from quadtrav.atomic import write_bytes
 from quadtrav.errors import QuadtravError
 from quadtrav.npz import load_npz, npz_bytes
 
-_ARRAYS = ("patches", "label", "own", "p", "walks", "advancement", "terrain", "family", "pose")
+_DTYPES = {"patches": np.float16, "label": np.int8, "own": np.int8, "p": np.float32,
+           "walks": np.int16, "advancement": np.float32, "terrain": np.int16,
+           "family": np.int16, "pose": np.float32, "trial": np.int32, "group": np.int32}
+_ARRAYS = tuple(_DTYPES)
 
 
 @dataclass
@@ -49,6 +56,9 @@ class PatchSet:
     """Default: ``label`` (one walk per patch), as are ``p`` and ``walks = 1``."""
     p: np.ndarray | None = None
     walks: np.ndarray | None = None
+    trial: np.ndarray | None = None
+    """Default: -1 (unknown), as is ``group``."""
+    group: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.own is None:
@@ -57,6 +67,10 @@ class PatchSet:
             self.p = np.asarray(self.label, np.float32).copy()
         if self.walks is None:
             self.walks = np.ones(len(self.label), np.int16)
+        if self.trial is None:
+            self.trial = np.full(len(self.label), -1, np.int32)
+        if self.group is None:
+            self.group = np.full(len(self.label), -1, np.int32)
 
     def __len__(self) -> int:
         return len(self.label)
@@ -66,14 +80,14 @@ class PatchSet:
         return float(self.label.mean()) if len(self) else float("nan")
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {
-            "patches": self.patches.astype(np.float16), "label": self.label.astype(np.int8),
-            "own": self.own.astype(np.int8), "p": self.p.astype(np.float32),
-            "walks": self.walks.astype(np.int16),
-            "advancement": self.advancement.astype(np.float32),
-            "terrain": self.terrain.astype(np.int16), "family": self.family.astype(np.int16),
-            "pose": self.pose.astype(np.float32),
-        }
+        return {key: getattr(self, key).astype(dtype, copy=False)
+                for key, dtype in _DTYPES.items()}
+
+    def subset(self, rows: np.ndarray, **meta: Any) -> PatchSet:
+        """The samples at ``rows`` (indices or a mask), ``meta`` updated with ``meta``."""
+        arrays = self.arrays()
+        return PatchSet(**{key: arrays[key][rows] for key in _ARRAYS},
+                        meta={**self.meta, **meta})
 
     def save(self, path: str | Path) -> Path:
         write_bytes(path, npz_bytes(self.arrays(), self.meta))

@@ -10,10 +10,11 @@ have four or more repeats), per family, and the labels' traversable share.
 The best rule is the one with the lowest d (of majorities where measured, else of single
 walks) on the first compared set (``decided_on``), among the rules whose traversable share
 lies in ``traversable_range`` on every compared set (each set's ``in_range``): the class
-balance of every set must stay in range (val and test by default), while d is compared on
-the first set alone, so no other set's repeatability or any accuracy takes part in the
-choice. ``dataset.label`` stays the rule the dataset uses: the comparison says whether it
-is the best, it never switches by itself.
+balance of every set must stay in range (val and train60 by default; never the held-out
+test set, which the stage refuses), while d is compared on the first set alone, so no
+other set's repeatability or any accuracy takes part in the choice. ``dataset.label`` stays
+the rule the dataset uses: the comparison says whether it is the best, it never switches by
+itself.
 
 d is of single walks' own outcomes, on the samples that have a repeat on the same patch;
 the dataset's labels are majorities of the walks on a patch, less noisy than that, so the

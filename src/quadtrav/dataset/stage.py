@@ -23,6 +23,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
+from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from quadtrav import tracking
@@ -78,6 +79,8 @@ def terrain_patches(name: str, heightmap_file: Path, rollout_dir: Path, cfg: Dat
         "single": single, "halves": halves, "by_fall": by_fall,
         "advancement": labels.advancement.astype(np.float32),
         "pose": pose[:, [0, 1, 5]].astype(np.float32),
+        "trial": rollouts.trial[labels.rows].astype(np.int32),
+        "group": rollouts.group[rollouts.trial[labels.rows]].astype(np.int32),
         "family": str(heightmap.meta.get("family", "unknown")),
         "rollouts": rollouts,  # kept for the label-rule comparison (no second read)
     }
@@ -102,7 +105,8 @@ def assemble(set_name: str, names: list[str], per_terrain: dict[str, dict],
     family = np.concatenate([np.full(len(p["label"]), families.index(p["family"]))
                              for p in parts])
     arrays = {key: np.concatenate([p[key] for p in parts])
-              for key in ("patches", "label", "own", "p", "walks", "advancement", "pose")}
+              for key in ("patches", "label", "own", "p", "walks", "advancement", "pose",
+                          "trial", "group")}
     return PatchSet(**arrays, terrain=terrain, family=family,
                     meta={**meta, "set": set_name, "terrains": names, "families": families,
                           "balance": "none"})
@@ -111,10 +115,7 @@ def assemble(set_name: str, names: list[str], per_terrain: dict[str, dict],
 def undersampled(patch_set: PatchSet, seed: int) -> PatchSet:
     """The set with its larger class undersampled (:func:`balanced`) to its smaller's size."""
     keep = balanced(np.arange(len(patch_set)), patch_set.label, seed)
-    rows = {key: getattr(patch_set, key)[keep]
-            for key in ("patches", "label", "own", "p", "walks", "advancement", "terrain",
-                        "family", "pose")}
-    return PatchSet(**rows, meta={**patch_set.meta, "balance": "undersample"})
+    return patch_set.subset(keep, balance="undersample")
 
 
 def class_balance(label: np.ndarray) -> dict:
@@ -192,7 +193,7 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     cfg = section(loaded, "dataset", DatasetConfig, where=params)
     if cfg.balance not in ("none", "undersample"):
         raise QuadtravError(f"{params}: dataset.balance", "must be 'none' or 'undersample'")
-    check_rules(cfg, params)
+    check_rules(cfg, params, held_out_set(loaded, params))
     rollouts_cfg = section(loaded, "rollouts", RolloutsConfig, where=params)
     robot = robot_config(loaded, params)
     members, files = terrains_of(cfg.sets, terrain_dir)
@@ -283,14 +284,29 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     return report
 
 
-def check_rules(cfg: DatasetConfig, params: Path) -> None:
-    """One clear error for a label rule or a rule comparison the stage cannot run."""
+def held_out_set(loaded, params: Path) -> str:
+    """The held-out test set's name (``evaluate.test_set``), which no choice may look at."""
+    name = OmegaConf.select(loaded, "evaluate.test_set", default=None)
+    if not isinstance(name, str) or not name:
+        raise QuadtravError(f"{params}: evaluate.test_set", "missing: the dataset stage must "
+                            "know the held-out set to keep it out of the label-rule choice")
+    return name
+
+
+def check_rules(cfg: DatasetConfig, params: Path, held_out: str) -> None:
+    """One clear error for a label rule or a rule comparison the stage cannot run, or one
+    that would look at the held-out set ``held_out``."""
     rules = [("dataset.label", cfg.label)] + [
         (f"dataset.rules.candidates[{i}]", rule) for i, rule in enumerate(cfg.rules.candidates)]
     for key, rule in rules:
         if rule.reference not in REFERENCES:
             raise QuadtravError(f"{params}: {key}.reference",
                                 f"must be one of {', '.join(REFERENCES)}, not '{rule.reference}'")
+    if held_out in cfg.rules.sets:
+        raise QuadtravError(f"{params}: dataset.rules.sets",
+                            f"lists the held-out set '{held_out}' (evaluate.test_set): label "
+                            "rules are compared on training and validation sets only, so the "
+                            "test set chooses nothing")
     missing = [name for name in cfg.rules.sets if name not in cfg.sets]
     if missing or not cfg.rules.sets:
         raise QuadtravError(f"{params}: dataset.rules.sets",
