@@ -11,6 +11,8 @@ from quadtrav.dataset.repeats import (
     disagreement,
     disagreement_by_fall,
     hard_label,
+    pose_matched,
+    pose_matched_report,
     success_fraction,
 )
 from quadtrav.rollouts.records import TerrainRollouts
@@ -44,7 +46,7 @@ def test_identical_repeats_agree_everywhere():
     rollouts = walks([(0, 0)] * 3, [0, 0, 0])
     single, halves = disagreement(rollouts, outcomes(1, 1, 1), TOL)
     assert (single.pairs, single.disagree) == (3 * SAMPLES, 0)
-    assert single.d == 0.0 and single.report()["ceiling"] == [1.0, 1.0]
+    assert single.d == 0.0 and single.report()["bound"] == 1.0
     assert halves is None  # three repeats: no two halves of two
 
 
@@ -84,7 +86,7 @@ def test_heading_beyond_the_tolerance_is_another_patch():
     rollouts = walks([(0, 0), (0, 0)], [0, 0])
     rollouts.pose[SAMPLES:, 5] = np.radians(6.0)
     single, _ = disagreement(rollouts, outcomes(1, 0), TOL)
-    assert single.pairs == 0 and single.report()["ceiling"] is None
+    assert single.pairs == 0 and single.report()["bound"] is None
 
 
 def test_halves_compare_majorities_of_independent_repeats():
@@ -139,3 +141,34 @@ def test_disagreement_splits_by_how_many_walks_fall_within_the_window():
     single, _ = disagreement(rollouts, own, TOL)
     assert sum(v.pairs for v in split.values()) == single.pairs == 28
     assert sum(v.disagree for v in split.values()) == single.disagree == 11
+
+
+def test_pose_matching_pairs_walks_that_cross_one_patch_at_different_times():
+    """Two trials of different starts cross (2, 1) heading +x, one 5 samples later than the
+    other; a third crosses it heading +y. Same-time pairing finds nothing; pose matching
+    pairs the first two where they overlap and never a trial with itself."""
+    rollouts = walks([(0, 0), (-0.25, 0)], [0, 1])  # the second starts 5 samples behind
+    own = outcomes(1, 0)
+    rows = np.flatnonzero(own >= 0)
+    single, _ = disagreement(rollouts, own, TOL)
+    assert single.pairs == 0  # different groups: no same-time pairs
+    matched = pose_matched(rollouts, own, TOL, rows)
+    first, second = matched.neighbours[:SAMPLES], matched.neighbours[SAMPLES:]
+    # trial 0's samples 0..4 lie where trial 1's samples 5..9 lie; 0.10 m is the edge
+    assert (first[:6] > 0).all() and (second[4:] > 0).all()
+    assert (first[7:] == 0).all() and (second[:3] == 0).all()
+    np.testing.assert_array_equal(matched.disagree, matched.neighbours)  # 1 against 0
+    report = pose_matched_report([matched], [own])
+    assert report["d"] == 1.0 and report["bound"] == 0.5
+    assert report["coverage"] == pytest.approx((matched.neighbours > 0).mean())
+    assert report["covered"]["samples"] + report["uncovered"]["samples"] == 2 * SAMPLES
+
+
+def test_pose_matching_never_pairs_a_trial_with_itself_nor_another_heading():
+    turned = walks([(0, 0), (0, 0)], [0, 1])
+    turned.pose[SAMPLES:, 5] = np.radians(10)  # the second walk heads 10 degrees off
+    own = outcomes(1, 1)
+    matched = pose_matched(turned, own, TOL, np.arange(2 * SAMPLES))
+    assert (matched.neighbours == 0).all()  # along its own path a walk is not a pair
+    report = pose_matched_report([matched], [own])
+    assert report["d"] is None and report["coverage"] == 0.0

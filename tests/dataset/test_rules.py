@@ -96,7 +96,7 @@ def test_without_repeats_there_is_no_best_rule_and_no_nan():
                            lambda rule: FLAT, HZ, SamePatch())
     assert result["best"] is None and result["configured_is_best"] is False
     single = result["rules"][0]["sets"]["val"]["single"]
-    assert single == {"d": None, "pairs": 0, "ceiling": None}
+    assert single == {"d": None, "pairs": 0, "bound": None}
 
 
 def test_a_warmup_other_than_the_default_is_named():

@@ -40,7 +40,7 @@ def examples_figure(patch_set: PatchSet, cfg: PatchConfig, per_class: int = 8,
 
 
 def repeatability_figure(report: dict) -> Figure:
-    """Pair disagreement d per family and set, with the accuracy ceiling it implies; and
+    """Pair disagreement d per family and set, with the accuracy bound it implies; and
     where d comes from: each family's d split by how many of a pair's two walks fall within
     the label window (over every set but train12, a subset of train60)."""
     sets = [name for name, stats in report["sets"].items() if stats["repeatability"]["single"]
@@ -58,11 +58,10 @@ def repeatability_figure(report: dict) -> Figure:
         ax.bar(np.arange(len(families)) + (k - (len(sets) - 1) / 2) * width,
                100 * np.nan_to_num(np.array(values, float)), width,
                label=f"{name}: d = {100 * overall['d']:.1f}% "
-                     f"(ceiling {100 * overall['ceiling'][0]:.0f}-"
-                     f"{100 * overall['ceiling'][1]:.0f}%)")
-    ax.set_title("Label repeatability: of pairs of walks over the same patch, the share with "
-                 "different labels\n(a classifier's accuracy on such labels is at most "
-                 "1 - d/2, at least 1 - d for the best one)", fontsize=10)
+                     f"(accuracy at most {100 * overall['bound']:.0f}%)")
+    ax.set_title("Label repeatability: of pairs of walks over the same patch at the same time "
+                 "of two repeats,\nthe share with different labels (a classifier's accuracy "
+                 "on such labels is at most 1 - d/2)", fontsize=10)
     ax.legend(fontsize=8)
 
     held = report["repeatability"]

@@ -14,8 +14,10 @@ same). For every labeled sample this module gives
 
 and for a set of labeled samples the **pair disagreement** d: of all pairs of samples on the
 same patch, from two different walks, the share whose labels differ. If a patch's label is
-a coin with bias p(patch), two draws disagree with probability 2p(1-p), and the best any
-classifier can reach on such labels lies between ``1 - d`` and ``1 - d / 2``.
+a coin with bias p(patch), two draws disagree with probability 2p(1-p), and no classifier
+of patches can reach more than ``1 - d / 2`` on such labels (an upper bound; ``1 - d`` is
+no floor, since repeats of one start share more than the patch: the gait phase, the way
+in). The ceiling itself is measured by the approach probe (:mod:`quadtrav.ceiling`).
 
 d is measured on the labels of single walks (``single``: each repeat's own outcome), and,
 where a group has four or more repeats, on majorities: the group's first ``R // 2`` repeats
@@ -29,6 +31,12 @@ many of their two walks fall within the label window after the sample (``neither
 part; a pair of which one walk falls is a flipped outcome; a pair of which both fall is
 where the fall happened (the samples just before each fall are not traversable, and the
 falls lie a little apart).
+
+Same-time pairs exist only while repeats walk in lockstep: walks that part ways drop out,
+and those are where labels disagree. :func:`pose_matched` pairs samples by pose alone (any
+two trials of the map, at any time, within the same tolerance), so walks that diverged
+still pair wherever they cross the same patch; it covers only the samples some other walk
+came near, which makes it a diagnostic, not the ceiling.
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from quadtrav.dataset.config import SamePatch
 from quadtrav.dataset.labels import Labels
@@ -58,13 +67,12 @@ class Disagreement:
         return self.disagree / self.pairs if self.pairs else float("nan")
 
     def report(self) -> dict:
-        """d, its pairs, and the accuracy ceiling it implies, [1 - d, 1 - d / 2] (d and
-        the ceiling are None where there is no pair)."""
+        """d, its pairs, and the accuracy bound it implies, ``1 - d / 2`` (d and the bound
+        are None where there is no pair)."""
         if not self.pairs:
-            return {"d": None, "pairs": 0, "ceiling": None}
+            return {"d": None, "pairs": 0, "bound": None}
         d = self.d
-        return {"d": round(d, 4), "pairs": self.pairs,
-                "ceiling": [round(1.0 - d, 4), round(1.0 - d / 2.0, 4)]}
+        return {"d": round(d, 4), "pairs": self.pairs, "bound": round(1.0 - d / 2.0, 4)}
 
 
 FALL_CLASSES = ("neither", "one", "both")
@@ -161,6 +169,60 @@ def disagreement_by_fall(rollouts: TerrainRollouts, outcome: np.ndarray, tol: Sa
         for k, name in enumerate(FALL_CLASSES):
             split[name] += Disagreement(int((falls == k).sum()), int(differ[falls == k].sum()))
     return split
+
+
+@dataclass
+class PoseMatched:
+    """Per labeled sample: the samples of other trials on the same patch at any time."""
+
+    neighbours: np.ndarray
+    """int32: how many there are."""
+    disagree: np.ndarray
+    """int32: how many of them have another own outcome."""
+
+
+def pose_matched(rollouts: TerrainRollouts, outcome: np.ndarray, tol: SamePatch,
+                 rows: np.ndarray) -> PoseMatched:
+    """For each of the labeled samples ``rows`` (``outcome >= 0`` there): the labeled samples
+    of *other* trials of the same map whose bases lie within ``tol.xy_m`` and headings within
+    ``tol.yaw_deg``, recorded at any time (a KD-tree over positions), and how many of them
+    have another own outcome. A trial never pairs with itself."""
+    xy = rollouts.pose[rows, :2].astype(np.float64)
+    yaw = rollouts.pose[rows, 5].astype(np.float64)
+    trial = rollouts.trial[rows]
+    i, j = cKDTree(xy).query_pairs(tol.xy_m, output_type="ndarray").T
+    turn = np.abs((yaw[i] - yaw[j] + np.pi) % (2.0 * np.pi) - np.pi)
+    keep = (trial[i] != trial[j]) & (turn <= np.radians(tol.yaw_deg))
+    i, j = i[keep], j[keep]
+    differ = (outcome[rows[i]] != outcome[rows[j]]).astype(np.float64)
+    n = len(rows)
+    neighbours = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+    disagree = (np.bincount(i, differ, minlength=n) + np.bincount(j, differ, minlength=n))
+    return PoseMatched(neighbours.astype(np.int32), np.rint(disagree).astype(np.int32))
+
+
+def pose_matched_report(matched: list[PoseMatched], own: list[np.ndarray]) -> dict:
+    """Pose-matched d over some terrains' samples: the mean over covered samples (those with
+    a pose-matched neighbour) of the share of their neighbours whose outcome differs, so
+    every covered sample weighs the same (not every pair); the coverage; and the class
+    balance (own outcomes) of the covered and uncovered samples."""
+    neighbours = np.concatenate([m.neighbours for m in matched]) if matched else np.zeros(0)
+    disagree = np.concatenate([m.disagree for m in matched]) if matched else np.zeros(0)
+    outcome = np.concatenate(own) if own else np.zeros(0)
+    covered = neighbours > 0
+
+    def balance(mask: np.ndarray) -> dict:
+        return {"samples": int(mask.sum()),
+                "traversable_share": round(float(outcome[mask].mean()), 4) if mask.any()
+                else None}
+
+    d = float(np.mean(disagree[covered] / neighbours[covered])) if covered.any() else None
+    return {"d": round(d, 4) if d is not None else None,
+            "bound": round(1.0 - d / 2.0, 4) if d is not None else None,
+            "samples": int(len(outcome)),
+            "coverage": round(float(covered.mean()), 4) if len(outcome) else None,
+            "pairs": int(neighbours.sum() // 2), "covered": balance(covered),
+            "uncovered": balance(~covered)}
 
 
 @dataclass

@@ -18,7 +18,7 @@ itself.
 
 d is of single walks' own outcomes, on the samples that have a repeat on the same patch;
 the dataset's labels are majorities of the walks on a patch, less noisy than that, so the
-ceiling ``[1 - d, 1 - d / 2]`` is a conservative one for them.
+bound ``1 - d / 2`` is a conservative one for them.
 """
 
 from __future__ import annotations

@@ -41,6 +41,8 @@ from quadtrav.dataset.repeats import (
     disagreement,
     disagreement_by_fall,
     patch_labels,
+    pose_matched,
+    pose_matched_report,
 )
 from quadtrav.dataset.rules import Walked, compare_rules, deciding_d
 from quadtrav.errors import QuadtravError
@@ -71,12 +73,13 @@ def terrain_patches(name: str, heightmap_file: Path, rollout_dir: Path, cfg: Dat
     single, halves = disagreement(rollouts, kept.outcome, cfg.same_patch)
     by_fall = disagreement_by_fall(rollouts, kept.outcome, cfg.same_patch,
                                    fall_ahead(rollouts, cfg.label.window_s))
+    matched = pose_matched(rollouts, kept.outcome, cfg.same_patch, labels.rows)
     pose = rollouts.pose[labels.rows].astype(np.float64)
     patches = extract(heightmap, pose[:, 0], pose[:, 1], pose[:, 5], cfg.patch)
     return {
         "patches": patches.astype(np.float16),
         "label": kept.label, "own": kept.own, "p": kept.p, "walks": kept.walks,
-        "single": single, "halves": halves, "by_fall": by_fall,
+        "single": single, "halves": halves, "by_fall": by_fall, "matched": matched,
         "advancement": labels.advancement.astype(np.float32),
         "pose": pose[:, [0, 1, 5]].astype(np.float32),
         "trial": rollouts.trial[labels.rows].astype(np.int32),
@@ -158,15 +161,28 @@ def repeatability_report(names: list[str], per_terrain: dict[str, dict]) -> dict
 
     def of_parts(parts: list[dict]) -> dict:
         return {"single": summed(parts, "single"), "halves": summed(parts, "halves"),
-                "by_fall": fall_split_report(parts)}
+                "by_fall": fall_split_report(parts),
+                "pose_matched": pose_matched_report([p["matched"] for p in parts],
+                                                    [p["own"] for p in parts])}
 
     parts = [per_terrain[n] for n in names]
     families = sorted({p["family"] for p in parts})
     walks = np.concatenate([p["walks"] for p in parts])
-    return {**of_parts(parts),
+    per_family = {f: of_parts([p for p in parts if p["family"] == f]) for f in families}
+    return {**of_parts(parts), "single_by_samples": by_samples(per_family, parts),
             "mean_walks": round(float(walks.mean()), 3) if len(walks) else None,
-            "families": {f: of_parts([p for p in parts if p["family"] == f])
-                         for f in families}}
+            "families": per_family}
+
+
+def by_samples(per_family: dict[str, dict], parts: list[dict]) -> float | None:
+    """Same-time d of single walks with each family weighted by its labeled samples, not by
+    its pairs (families whose walks seldom stay in lockstep count as much as their samples);
+    None where no family has a pair."""
+    samples = {f: sum(len(p["own"]) for p in parts if p["family"] == f) for f in per_family}
+    measured = {f: r["single"]["d"] for f, r in per_family.items()
+                if r["single"] and r["single"]["d"] is not None}
+    total = sum(samples[f] for f in measured)
+    return round(sum(samples[f] * d for f, d in measured.items()) / total, 4) if total else None
 
 
 def check_walked_as_configured(files: dict[str, Path], rollout_dir: Path, robot: RobotConfig,
@@ -253,6 +269,7 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     for set_name, stats in report["sets"].items():
         if stats["repeatability"]["single"]["pairs"]:
             print(f"dataset: {set_name} {fall_split_summary(stats['repeatability'])}")
+        print(f"dataset: {set_name} {pose_matched_summary(stats['repeatability'])}")
     write_json(metrics_file, report)
     first = next(iter(sets.values()))
     save_png(examples_figure(first, cfg.patch), figure_file)
@@ -274,6 +291,10 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
                 mlflow.log_metrics({f"{set_name}.label_d_{name}_fell": part["d"]
                                     for name, part in stats["repeatability"]["by_fall"].items()
                                     if part["d"] is not None})
+            matched = stats["repeatability"]["pose_matched"]
+            if matched["d"] is not None:
+                mlflow.log_metrics({f"{set_name}.label_d_pose_matched": matched["d"],
+                                    f"{set_name}.pose_matched_coverage": matched["coverage"]})
         mlflow.log_artifact(str(figure_file.parent / "label_rules.png"), artifact_path="figures")
         mlflow.log_metric("wall_s", seconds)
         mlflow.log_artifact(str(metrics_file))
@@ -362,6 +383,20 @@ def fall_split_summary(repeatability: dict) -> str:
              for name, part in repeatability["by_fall"].items()
              if part["d"] is not None and part["share_of_disagreements"] is not None]
     return f"label d {100 * repeatability['single']['d']:.1f}%: " + "; ".join(parts)
+
+
+def pose_matched_summary(repeatability: dict) -> str:
+    """``pose-matched d 12.0% over the 48% of samples another walk came near (68% of them
+    traversable, 61% of the rest)``: the pose-matched diagnostic in brief."""
+    matched = repeatability["pose_matched"]
+    if matched["d"] is None:
+        return "pose-matched d: no two walks crossed the same patch"
+    covered, uncovered = matched["covered"], matched["uncovered"]
+    rest = ("" if uncovered["traversable_share"] is None
+            else f", {100 * uncovered['traversable_share']:.0f}% of the rest")
+    return (f"pose-matched d {100 * matched['d']:.1f}% over the {100 * matched['coverage']:.0f}% "
+            f"of samples another walk came near ({100 * covered['traversable_share']:.0f}% of "
+            f"them traversable{rest})")
 
 
 def main(argv: list[str] | None = None) -> None:
