@@ -209,6 +209,14 @@ ablation:
     improved-train60-adam: {model: improved, train_set: train60, optimizer: adam}
     baseline-train12-adam: {model: baseline, train_set: train12, optimizer: adam}
     improved-train60-adadelta: {model: improved, train_set: train60, optimizer: adadelta}
+protocols:
+  setups: {baseline: baseline-train12-adadelta, improved: improved-train60-adam}
+  protocols: [terrains, trajectories, patches, patches_test_as_val]
+  holdout_share: 0.2
+  fractions: [0.8, 0.1, 0.1]
+  leakage: {xy_m: 0.05, yaw_deg: 5.0}
+  bootstrap: 1000
+  seed: 0
 evaluate:
   test_set: test
   models: [baseline, improved]

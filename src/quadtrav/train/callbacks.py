@@ -61,3 +61,30 @@ class EpochRecorder(Callback):
 
     def on_train_end(self, trainer, pl_module) -> None:
         self.wall_s = time.perf_counter() - self._started
+
+
+class SetScorer(Callback):
+    """After each validation pass: P(traversable) of another set's patches, kept per epoch
+    (``probs[epoch]``), so a run can be scored at whichever epoch a rule picks without
+    keeping a checkpoint per epoch (:mod:`quadtrav.protocols`)."""
+
+    def __init__(self, patches: Any, chunk: int = 4096):
+        self.patches = patches
+        """float16 (N, P, P) torch tensor."""
+        self.chunk = chunk
+        self.probs: dict[int, Any] = {}
+
+    def on_validation_epoch_end(self, trainer, pl_module) -> None:
+        if trainer.sanity_checking:
+            return
+        import torch
+
+        from quadtrav.train.model import traversable_probability
+
+        out = []
+        with torch.inference_mode():  # Lightning has the network in eval mode here
+            for start in range(0, len(self.patches), self.chunk):
+                block = self.patches[start:start + self.chunk].to(pl_module.device,
+                                                                    torch.float32)
+                out.append(traversable_probability(pl_module.net(block)).cpu())
+        self.probs[trainer.current_epoch + 1] = torch.cat(out).numpy()

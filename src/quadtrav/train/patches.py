@@ -42,7 +42,14 @@ def load_patches(path: str | Path, patch_size: int | None = None,
     key it came from, for the error message.
     """
     path = Path(path)
-    patch_set = PatchSet.load(path)
+    return patch_tensors(PatchSet.load(path), path, patch_size, size_key)
+
+
+def patch_tensors(patch_set: PatchSet, path: str | Path, patch_size: int | None = None,
+                  size_key: str = "patch_size") -> PatchTensors:
+    """A PatchSet already in memory (read from ``path``, or cut from it) for training,
+    checked as :func:`load_patches` checks a file."""
+    path = Path(path)
     if len(patch_set) == 0:
         raise QuadtravError(path, "dataset has no patches")
     patches = np.ascontiguousarray(patch_set.patches, dtype=np.float16)

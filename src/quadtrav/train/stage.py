@@ -34,8 +34,9 @@ from __future__ import annotations
 
 import hashlib
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -45,6 +46,9 @@ from quadtrav.config import as_dict, flatten, load_config, stage_parser
 from quadtrav.errors import QuadtravError, run_main
 from quadtrav.fingerprint import file_sha256
 from quadtrav.train.config import ModelConfig, TrainConfig, model_config, train_config
+
+if TYPE_CHECKING:
+    from quadtrav.train.patches import PatchTensors
 
 DATA_DIR = Path("data/datasets")
 MODELS_DIR = Path("data/models")
@@ -66,18 +70,33 @@ def run(model: str, params: Path = Path("params.yaml"), overrides: list[str] | N
                        models_dir=models_dir, reports_dir=reports_dir)
 
 
+@dataclass
+class TrainingData:
+    """Training and validation patches already in memory, with the sha256 of what each was
+    cut from (the run's tags); the model's ``train_set`` and ``train.val_set`` name them."""
+
+    train: PatchTensors
+    val: PatchTensors
+    hashes: dict[str, str]
+    """``train`` and ``val``."""
+
+
 def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, *,
                 name: str | None = None, run_label: str | None = None,
                 extra_tags: dict[str, str] | None = None, data_dir: Path = DATA_DIR,
                 models_dir: Path = MODELS_DIR, reports_dir: Path = REPORTS_DIR,
-                experiment: str = tracking.DEFAULT_EXPERIMENT) -> dict[str, Any]:
+                experiment: str = tracking.DEFAULT_EXPERIMENT,
+                data: TrainingData | None = None,
+                callbacks: list[Any] | None = None) -> dict[str, Any]:
     """Train ``models.<model>`` of an already loaded config.
 
     Outputs are named ``name`` (default: the model): ``<models_dir>/<name>/best.ckpt`` and
     ``run.json`` (its MLflow run id), ``<reports_dir>/<name>.json`` and ``_curves.csv``;
     the MLflow run is ``run_label`` (default :func:`run_name`) in the MLflow experiment
     ``experiment``, tagged with ``extra_tags`` besides the usual ones (they win). The
-    ablation grid and the experiment workflow train through this.
+    ablation grid and the experiment workflow train through this. ``data`` gives the
+    patches instead of ``<data_dir>/<set>.npz`` (the evaluation protocols' splits), and
+    ``callbacks`` are Lightning callbacks added to the trainer's own.
     """
     name = name or model
     cfg = model_config(loaded, model, where)
@@ -90,18 +109,21 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
 
     if train.num_threads:
         torch.set_num_threads(train.num_threads)
-    from quadtrav.train.patches import load_patches
 
-    size_key = f"models.{model}.patch_size"
-    train_file = data_dir / f"{cfg.train_set}.npz"
-    val_file = data_dir / f"{train.val_set}.npz"
-    # every data fault fails here, before Lightning is imported or a run is opened
-    train_data = load_patches(train_file, cfg.patch_size, size_key)
-    val_data = load_patches(val_file, cfg.patch_size, size_key)
+    if data is None:
+        from quadtrav.train.patches import load_patches
+
+        size_key = f"models.{model}.patch_size"
+        train_file = data_dir / f"{cfg.train_set}.npz"
+        val_file = data_dir / f"{train.val_set}.npz"
+        # every data fault fails here, before Lightning is imported or a run is opened
+        data = TrainingData(load_patches(train_file, cfg.patch_size, size_key),
+                            load_patches(val_file, cfg.patch_size, size_key),
+                            {"train": file_sha256(train_file), "val": file_sha256(val_file)})
+    train_data, val_data, hashes = data.train, data.val, data.hashes
     n_train, n_val = len(train_data), len(val_data)
     epochs = train.epochs_for(n_train)
     per_epoch = train.samples_per_epoch(n_train)
-    hashes = {"train": file_sha256(train_file), "val": file_sha256(val_file)}
     print(f"train {model}: config from {source}; {n_train} training patches "
           f"({cfg.train_set}, {train_data.traversable_share:.0%} traversable), "
           f"{n_val} validation ({train.val_set}); up to {epochs} epochs of {per_epoch}, "
@@ -147,7 +169,8 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
         trainer = L.Trainer(
             max_epochs=epochs, accelerator=train.accelerator, devices=1,
             deterministic=train.deterministic, logger=logger,
-            callbacks=[EarlyStopping("val_acc", mode="max", patience=train.patience), recorder],
+            callbacks=[EarlyStopping("val_acc", mode="max", patience=train.patience), recorder,
+                       *(callbacks or [])],
             enable_checkpointing=False, num_sanity_val_steps=0,
             enable_progress_bar=train.progress_bar, enable_model_summary=train.progress_bar,
             default_root_dir=str(models_dir / name),

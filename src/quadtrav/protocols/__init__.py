@@ -1,0 +1,1 @@
+"""Evaluation protocols side by side: held-out terrains, trajectories and patches."""

@@ -1,0 +1,3 @@
+from quadtrav.protocols.stage import main
+
+main()

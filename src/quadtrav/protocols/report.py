@@ -1,0 +1,104 @@
+"""The protocol comparison as a table (``reports/comparison.md``), a figure and a summary."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+LABELS = {
+    "terrains": "held-out terrains (ours)",
+    "trajectories": "held-out trajectories (IDSIA's code)",
+    "patches": "random patch split",
+    "patches_test_as_val": "patch split, test as validation (IDSIA's code)",
+}
+MEANING = {
+    "terrains": "what a user should expect on terrain the model has never seen",
+    "trajectories": "new walks on maps it trained on: the maps' layout is known, and other "
+                    "walks crossed the same patches",
+    "patches": "near-copies of training patches are scored: it measures memory of the maps",
+    "patches_test_as_val": "as the patch split, and the test set also picks the epoch",
+}
+
+
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{100 * value:.1f}%"
+
+
+def protocols_markdown(result: dict[str, Any]) -> str:
+    """The table: per setup and protocol, mean test accuracy over seeds with its interval,
+    seed sd, AUC, FPR, test patches and terrains, and the leakage; the paper's figure."""
+    paper = result.get("paper", {})
+    lines = ["| setup | protocol | accuracy (mean of seeds) [95% interval] | sd | AUC | FPR "
+             "| test patches (terrains) | leakage | paper |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for setup, entry in result["setups"].items():
+        for protocol, row in entry["protocols"].items():
+            low, high = row["accuracy_interval"]
+            auc = row["mean"]["auc"]
+            lines.append(
+                f"| {setup} ({entry['train_set']}) | {LABELS.get(protocol, protocol)} | "
+                f"**{_pct(row['mean']['accuracy'])}** [{_pct(low)}, {_pct(high)}] | "
+                f"{100 * (row['std']['accuracy'] or 0):.1f} pt | "
+                f"{'n/a' if auc is None else f'{auc:.3f}'} | {_pct(row['mean']['fpr'])} | "
+                f"{row['test_samples']:,} ({row['test_terrains']}) | "
+                f"{_pct(row['leakage'])} | {_pct(paper.get(setup))} |")
+    return "\n".join(lines)
+
+
+def protocols_meaning() -> str:
+    """What each protocol's figure means for a user, one line each."""
+    return "\n".join(f"- **{LABELS[p]}**: {text}." for p, text in MEANING.items())
+
+
+def protocols_summary(result: dict[str, Any]) -> str:
+    """One console line per setup and protocol."""
+    lines = []
+    for setup, entry in result["setups"].items():
+        for protocol, row in entry["protocols"].items():
+            low, high = row["accuracy_interval"]
+            lines.append(f"protocols: {setup:9s} {protocol:20s} accuracy "
+                         f"{_pct(row['mean']['accuracy'])} [{_pct(low)}, {_pct(high)}], "
+                         f"leakage {_pct(row['leakage'])}")
+    return "\n".join(lines)
+
+
+def protocols_figure(result: dict[str, Any]) -> Figure:
+    """Test accuracy per protocol and setup: each seed a dot, the mean a bar with its
+    interval, the paper's figure a dashed line per setup."""
+    import matplotlib.pyplot as plt
+
+    setups = list(result["setups"])
+    protocols = [p for p in LABELS if any(p in result["setups"][s]["protocols"]
+                                          for s in setups)]
+    fig, ax = plt.subplots(figsize=(10, 5), constrained_layout=True)
+    width = 0.8 / max(len(setups), 1)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, setup in enumerate(setups):
+        entry = result["setups"][setup]
+        x = np.arange(len(protocols)) + (k - (len(setups) - 1) / 2) * width
+        for xi, protocol in zip(x, protocols, strict=True):
+            row = entry["protocols"].get(protocol)
+            if row is None:
+                continue
+            mean = row["mean"]["accuracy"]
+            low, high = row["accuracy_interval"]
+            ax.bar(xi, 100 * mean, width * 0.9, color=colours[k % len(colours)], alpha=0.6,
+                   label=f"{setup} ({entry['train_set']})" if protocol == protocols[0] else None)
+            ax.errorbar(xi, 100 * mean, yerr=[[100 * (mean - low)], [100 * (high - mean)]],
+                        color="k", capsize=3)
+            seeds = [100 * s["accuracy"] for s in row["per_seed"].values()]
+            ax.plot(np.full(len(seeds), xi), seeds, "k.", ms=4)
+        if setup in result.get("paper", {}):
+            ax.axhline(100 * result["paper"][setup], color=colours[k % len(colours)], ls="--",
+                       lw=1, label=f"paper, {setup}: {100 * result['paper'][setup]:.0f}%")
+    ax.set_xticks(np.arange(len(protocols)),
+                  [LABELS[p].replace(" (", "\n(") for p in protocols], fontsize=8)
+    ax.set_ylabel("test accuracy (%)")
+    ax.set_ylim(50, 100)
+    ax.set_title("The same two setups scored under four evaluation protocols "
+                 "(bars: mean of seeds, 95% interval over test terrains; dots: seeds)",
+                 fontsize=10)
+    ax.legend(fontsize=8, loc="lower right")
+    return fig

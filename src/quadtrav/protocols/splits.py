@@ -1,0 +1,82 @@
+"""How each evaluation protocol splits a training set, and how much its test split leaks.
+
+Pure functions of a :class:`~quadtrav.dataset.records.PatchSet` and a seed. Each split is
+three disjoint, sorted arrays of row indices (train, validation, test):
+
+- :func:`trajectory_split` holds out whole starts of every map: a start (``group``) and all
+  its repeats stay on one side, so every sample of one trial is on one side too;
+- :func:`patch_split` shuffles the patches themselves, whatever map or trial they are from.
+
+:func:`leakage` measures what a split lets through: the share of test patches that have a
+training patch of the same map within a few centimetres and degrees, a near-copy whose
+outcome ahead is most likely the same.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from quadtrav.dataset.records import PatchSet
+
+
+@dataclass(frozen=True)
+class Split:
+    """Row indices of one set on each side of a protocol's split."""
+
+    train: np.ndarray
+    val: np.ndarray
+    test: np.ndarray
+
+
+def trajectory_split(patch_set: PatchSet, holdout_share: float, seed: int) -> Split:
+    """Per map, a seeded ``holdout_share`` of its starts (at least two where it has three or
+    more) held out, alternately to validation and test; every other start trains. Raises
+    ``ValueError`` when the set does not record its samples' starts."""
+    if (patch_set.group < 0).any():
+        raise ValueError("the set does not record each sample's start (group): rebuild it "
+                         "with the dataset stage")
+    rng = np.random.default_rng(seed)
+    side = np.zeros(len(patch_set), np.int8)  # 0 train, 1 val, 2 test
+    for terrain in np.unique(patch_set.terrain):
+        rows = np.flatnonzero(patch_set.terrain == terrain)
+        starts = np.unique(patch_set.group[rows])
+        held = int(round(holdout_share * len(starts)))
+        if len(starts) >= 3:
+            held = max(held, 2)
+        held = min(held, len(starts) - 1)
+        chosen = rng.permutation(starts)[:held]
+        for k, start in enumerate(chosen):
+            side[rows[patch_set.group[rows] == start]] = 1 + k % 2
+    return Split(*(np.flatnonzero(side == k) for k in range(3)))
+
+
+def patch_split(n: int, fractions: list[float], seed: int) -> Split:
+    """A seeded random permutation of ``n`` rows cut at ``fractions`` (train, val, test)."""
+    if len(fractions) != 3 or min(fractions) <= 0:
+        raise ValueError(f"fractions must be three positive shares, got {fractions}")
+    shares = np.asarray(fractions, np.float64) / sum(fractions)
+    order = np.random.default_rng(seed).permutation(n)
+    cuts = np.rint(np.cumsum(shares)[:2] * n).astype(int)
+    return Split(*(np.sort(part) for part in np.split(order, cuts)))
+
+
+def leakage(train: PatchSet, test: PatchSet, xy_m: float, yaw_deg: float) -> float:
+    """The share of ``test``'s patches that have a patch of ``train`` taken on the same map
+    (by terrain name) with the base within ``xy_m`` and the heading within ``yaw_deg``."""
+    if len(test) == 0:
+        return float("nan")
+    train_maps = np.asarray(train.meta["terrains"])[train.terrain]
+    test_maps = np.asarray(test.meta["terrains"])[test.terrain]
+    leaked = np.zeros(len(test), bool)
+    for name in np.intersect1d(np.unique(train_maps), np.unique(test_maps)):
+        a = np.flatnonzero(test_maps == name)
+        b = np.flatnonzero(train_maps == name)
+        pairs = cKDTree(test.pose[a, :2].astype(np.float64)).sparse_distance_matrix(
+            cKDTree(train.pose[b, :2].astype(np.float64)), xy_m, output_type="ndarray")
+        i, j = pairs["i"], pairs["j"]
+        turn = np.abs((test.pose[a[i], 2] - train.pose[b[j], 2] + np.pi) % (2 * np.pi) - np.pi)
+        leaked[a[i[turn <= np.radians(yaw_deg)]]] = True
+    return float(leaked.mean())
