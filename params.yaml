@@ -230,6 +230,15 @@ evaluate:
     improved: {accuracy: 0.96, cell: improved-train60-adam, setup: '60 heightmaps,
         32-64-128, Adam'}
 calibration: {set: val, bins: 15}
+ceiling:
+  sets: [test, val]
+  poses: 400
+  repeats: 8
+  approach_m: 1.5
+  max_duration_s: 10.0
+  bootstrap: 200
+  seed: 0
+  workers: 0
 dwa: {v_min: 0.0, v_max: 0.45, w_max: 0.8, a_max: 0.5, alpha_max: 1.6, dt: 0.1, horizon_s: 3.0,
   v_samples: 20, w_samples: 20, heading_gain: 0.2, progress_gain: 1.0, speed_gain: 1.0,
   traversability_gain: 1.0, risk_gain: 0.0, reject_below: 0.5, goal_tolerance: 0.5}

@@ -17,6 +17,7 @@ defaults:
   - protocols: default
   - evaluate: default
   - calibration: default
+  - ceiling: default
   - dwa: default
   - navigate: default
   # The experiment workflow (`experiment` stage, `dvc exp run -S model=... -S optimizer=...`,

@@ -1,0 +1,1 @@
+"""The label ceiling, measured where the samples are: the approach probe."""

@@ -1,0 +1,3 @@
+from quadtrav.ceiling.stage import main
+
+main()
