@@ -7,6 +7,7 @@ import pytest
 from quadtrav.navigate.closed_loop import OUTCOMES
 from quadtrav.navigate.statistics import (
     compare,
+    mcnemar_clustered,
     mcnemar_exact,
     paired_bootstrap,
     pairs_to_compare,
@@ -51,11 +52,30 @@ def test_mcnemar_exact_on_a_hand_made_table():
     assert mcnemar_exact([True, False], [True, False])["p"] == 1.0
 
 
+def test_clustered_mcnemar_where_clustering_matters():
+    """Ten episodes only the first source reached, all on one of ten terrains: as if
+    independent, 10 of 10 discordant pairs is p = 2 / 1024; clustered, one terrain carries
+    it all, X^2 = 10^2 / 10^2 = 1, p = 0.317. Spread one per terrain, X^2 = 10^2 / 10 = 10."""
+    terrain = [f"t{k}" for k in range(10) for _ in range(10)]
+    first = [True] * 10 + [False] * 90
+    second = [False] * 100
+    assert mcnemar_exact(first, second)["p"] == pytest.approx(2 / 1024)
+    lumped = mcnemar_clustered(terrain, first, second)
+    assert (lumped["only_first"], lumped["only_second"]) == (10, 0)
+    assert lumped["statistic"] == 1.0 and lumped["p"] == pytest.approx(0.3173, abs=1e-4)
+    spread = [k % 10 == 0 for k in range(100)]  # one episode of each terrain
+    result = mcnemar_clustered(terrain, spread, second)
+    assert result["statistic"] == 10.0 and result["p"] == pytest.approx(0.001565, abs=1e-5)
+    assert mcnemar_clustered(["a", "b"], [True, False], [True, False])["p"] == 1.0
+    with pytest.raises(ValueError, match="one terrain per"):
+        mcnemar_clustered(["a"], [True, True], [False, False])
+
+
 def test_paired_bootstrap_resamples_terrains():
     terrain = ["a"] * 4 + ["b"] * 4 + ["c"] * 4
     better = paired_bootstrap(terrain, [1.0] * 12, [0.5] * 12, resamples=500)
     assert better["mean"] == 0.5 and better["ci95_low"] == better["ci95_high"] == 0.5
-    assert better["p"] == 0.0
+    assert better["p"] == pytest.approx(2 / 501, abs=1e-4)  # (0 + 1) / (500 + 1), doubled
     # one terrain carries the whole difference: the interval spans 0 or nearly
     mixed = paired_bootstrap(terrain, [1.0] * 4 + [0.5] * 8, [0.5] * 12, resamples=2000)
     assert mixed["ci95_low"] == 0.0 and mixed["ci95_high"] == pytest.approx(0.5)

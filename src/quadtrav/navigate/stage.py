@@ -189,15 +189,20 @@ def table(summary: dict) -> str:
 
 def comparison_table(comparisons: list[dict]) -> str:
     """The markdown table of the paired comparisons."""
-    head = ["comparison", "episodes", "success", "only first / only second",
-            "McNemar p", "SPL difference [95% CI]", "bootstrap p"]
+    head = ["comparison", "episodes (terrains)", "success", "only first / only second",
+            "clustered McNemar p", "success difference [95% CI], terrain bootstrap p",
+            "exact McNemar p (unclustered)", "SPL difference [95% CI]", "SPL bootstrap p"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in comparisons:
         ok, path = c["success"], c["spl"]
+        boot = ok["bootstrap"]
         lines.append("| " + " | ".join([
-            f"{c['first']} vs {c['second']}", str(c["episodes"]),
+            f"{c['first']} vs {c['second']}", f"{c['episodes']} ({c['terrains']})",
             f"{100 * ok['first']:.0f}% vs {100 * ok['second']:.0f}%",
-            f"{ok['only_first']} / {ok['only_second']}", f"{ok['p']:.3g}",
+            f"{ok['only_first']} / {ok['only_second']}", f"{ok['clustered']['p']:.3g}",
+            f"{100 * boot['mean']:+.1f} pt [{100 * boot['ci95_low']:+.1f}, "
+            f"{100 * boot['ci95_high']:+.1f}], p {boot['p']:.3g}",
+            f"{ok['p']:.3g}",
             f"{path['mean']:+.3f} [{path['ci95_low']:+.3f}, {path['ci95_high']:+.3f}]",
             f"{path['p']:.3g}"]) + " |")
     return "\n".join(lines) + "\n"
@@ -225,10 +230,15 @@ def report_text(summary: dict) -> str:
            if summary.get("tuning") else " (dwa config).\n\n")
         + table(summary)
         + "\n## Paired comparisons\n\n"
-        "The same episodes walked by two sources. Success: exact McNemar test on the "
-        "episodes only one of the two succeeded on. SPL: mean per-episode difference (first "
-        "minus second), its 95% interval and two-sided p from a bootstrap over terrains "
-        f"({BOOTSTRAP_RESAMPLES} resamples).\n\n"
+        "The same episodes walked by two sources. Episodes of one terrain share its "
+        "obstacles, so terrains are the independent units. Success: the clustered McNemar "
+        "test (Durkalski et al. 2003, terrains the clusters) and the success difference "
+        "with its 95% interval and two-sided p from a paired bootstrap over terrains; the "
+        "exact McNemar test on the episodes only one of the two succeeded on, which treats "
+        "every episode as independent, beside them as the unclustered figure. SPL: mean "
+        "per-episode difference (first minus second), its 95% interval and two-sided p "
+        f"from the same bootstrap over terrains ({BOOTSTRAP_RESAMPLES} resamples; p is "
+        "(k + 1) / (B + 1) for k of B resamples past 0, doubled, so never 0).\n\n"
         + comparison_table(summary["comparisons"])
         + (("\n## Planner settings chosen on `" + summary["tuning"]["set"] + "`\n\n"
             "Every combination of the candidates (`navigate.tune`) walked the "
@@ -439,6 +449,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                             for key, value in stats.items() if value is not None})
         mlflow.log_metrics({f"{c['first']}_vs_{c['second']}.{test}_p": c[test]["p"]
                             for c in comparisons for test in ("success", "spl")})
+        mlflow.log_metrics({f"{c['first']}_vs_{c['second']}.success_clustered_p":
+                            c["success"]["clustered"]["p"] for c in comparisons})
         mlflow.log_metric("wall_s", elapsed)
         mlflow.log_artifact(str(summary_file))
         mlflow.log_artifact(str(table_file))

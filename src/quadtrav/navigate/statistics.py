@@ -2,12 +2,20 @@
 between sources.
 
 Every source walks the same episodes (terrain, start, goal), so sources are compared
-*paired*: on success, the exact McNemar test (the two-sided binomial test of the
-discordant pairs: episodes one source succeeded on and the other did not); on SPL, a
-paired bootstrap over terrains (episodes of one terrain share its obstacles, so terrains,
-not episodes, are the independent units): resample terrains with replacement, take the mean
-per-episode SPL difference, report its 95% interval and a two-sided p (twice the share of
-resamples on the far side of 0, at most 1).
+*paired*. Episodes of one terrain share its obstacles, so terrains, not episodes, are the
+independent units, and both tests that decide cluster on terrain:
+
+- success: the clustered McNemar test of Durkalski et al. (2003, "Analysis of clustered
+  matched-pair data", Statistics in Medicine 22): with b_k and c_k the episodes of terrain k
+  that only the first or only the second source reached, X^2 = (sum (b_k - c_k))^2 /
+  sum (b_k - c_k)^2 on one degree of freedom; and a paired bootstrap over terrains of the
+  success difference. The exact McNemar test (the two-sided binomial test of the discordant
+  episodes, as if every episode were independent) stays beside them as the unclustered
+  figure;
+- SPL: the same paired bootstrap over terrains: resample terrains with replacement, take the
+  mean per-episode difference, report its 95% interval and a two-sided p of
+  ``min(1, 2 (k + 1) / (B + 1))`` for k of B resamples on the far side of 0 (never 0: B
+  resamples cannot show a p below 1 / (B + 1)).
 
 A record is a dict with at least ``source``, ``terrain``, ``episode`` (its index on the
 terrain), ``outcome`` (:data:`quadtrav.navigate.closed_loop.OUTCOMES`), ``time_s``,
@@ -98,16 +106,40 @@ def paired_bootstrap(terrain: Sequence[str], first: Sequence[float], second: Seq
     if mean == 0.0 and np.all(means == 0.0):
         p = 1.0
     else:
-        far = np.mean(means <= 0.0) if mean > 0 else np.mean(means >= 0.0)
-        p = float(min(1.0, 2.0 * far))
+        far = int(np.sum(means <= 0.0) if mean > 0 else np.sum(means >= 0.0))
+        p = min(1.0, 2.0 * (far + 1) / (resamples + 1))
     return {"mean": round(mean, 4), "ci95_low": round(float(low), 4),
             "ci95_high": round(float(high), 4), "p": round(p, 4)}
 
 
+def mcnemar_clustered(terrain: Sequence[str], first: Sequence[bool],
+                      second: Sequence[bool]) -> dict[str, float | int]:
+    """Durkalski's clustered McNemar test of paired outcomes, terrains the clusters: the
+    discordant counts, the statistic and its p on one degree of freedom (1 when no episode
+    is discordant)."""
+    terrain = np.asarray(terrain)
+    first, second = np.asarray(first, bool), np.asarray(second, bool)
+    if not (first.shape == second.shape == terrain.shape):
+        raise ValueError("need one terrain per paired episode")
+    names, which = np.unique(terrain, return_inverse=True)
+    b = np.bincount(which, first & ~second, minlength=len(names))
+    c = np.bincount(which, ~first & second, minlength=len(names))
+    spread = float(np.sum((b - c) ** 2))
+    if spread == 0.0:
+        return {"only_first": int(b.sum()), "only_second": int(c.sum()), "statistic": 0.0,
+                "p": 1.0}
+    from scipy.stats import chi2
+
+    statistic = float((b - c).sum() ** 2 / spread)
+    return {"only_first": int(b.sum()), "only_second": int(c.sum()),
+            "statistic": round(statistic, 4), "p": float(chi2.sf(statistic, 1))}
+
+
 def compare(records: Sequence[dict], first: str, second: str, resamples: int = 2000,
             seed: int = 0) -> dict:
-    """``first`` against ``second`` on the episodes both walked: McNemar on success and
-    the paired terrain bootstrap on SPL."""
+    """``first`` against ``second`` on the episodes both walked: on success the exact
+    (unclustered) McNemar test, the clustered one and the paired terrain bootstrap; on SPL
+    the paired terrain bootstrap."""
     def keyed(source: str) -> dict[tuple[str, int], dict]:
         return {(r["terrain"], r["episode"]): r for r in records if r["source"] == source}
 
@@ -115,13 +147,19 @@ def compare(records: Sequence[dict], first: str, second: str, resamples: int = 2
     common = sorted(set(a) & set(b))
     if not common:
         raise ValueError(f"'{first}' and '{second}' share no episodes")
+    terrain = [k[0] for k in common]
     success_a = [a[k]["outcome"] == "success" for k in common]
     success_b = [b[k]["outcome"] == "success" for k in common]
     return {"first": first, "second": second, "episodes": len(common),
+            "terrains": len(set(terrain)),
             "success": {"first": round(float(np.mean(success_a)), 4),
                         "second": round(float(np.mean(success_b)), 4),
-                        **mcnemar_exact(success_a, success_b)},
-            "spl": paired_bootstrap([k[0] for k in common], [spl(a[k]) for k in common],
+                        **mcnemar_exact(success_a, success_b),
+                        "clustered": mcnemar_clustered(terrain, success_a, success_b),
+                        "bootstrap": paired_bootstrap(terrain, np.asarray(success_a, float),
+                                                      np.asarray(success_b, float),
+                                                      resamples, seed)},
+            "spl": paired_bootstrap(terrain, [spl(a[k]) for k in common],
                                     [spl(b[k]) for k in common], resamples, seed)}
 
 
