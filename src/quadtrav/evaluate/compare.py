@@ -45,6 +45,7 @@ from quadtrav.evaluate.metrics import classification_metrics
 from quadtrav.evaluate.stage import DATA_DIR, GEOMETRIC, METRICS_DIR, load_set
 from quadtrav.fingerprint import code_sha256, file_sha256
 from quadtrav.npz import read_meta
+from quadtrav.protocols.report import protocols_section
 
 STAGE_MODULE = "quadtrav.evaluate.compare"
 """The stage's command: every module it imports is in each cached result's key."""
@@ -53,6 +54,8 @@ CACHE_DIR = Path("data/comparison")
 REPORT = Path("reports/comparison.md")
 FIGURE = Path("reports/comparison.png")
 SUMMARY = Path("reports/comparison.json")
+PROTOCOLS = Path("reports/protocols.json")
+CEILING = Path("reports/ceiling.json")
 TEST_KEYS = ("accuracy", "balanced_accuracy", "auc", "fpr")
 TRAIN_KEYS = ("best_val_acc", "wall_s_to_best")
 FACTORS = ("model", "train_set", "optimizer")
@@ -247,7 +250,8 @@ def headline_setups(cfg: EvaluateConfig, ablation: AblationConfig, loaded: DictC
 def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         data_dir: Path = DATA_DIR, metrics_dir: Path = METRICS_DIR,
         ablation_dir: Path = ABLATION_DIR, cache_dir: Path = CACHE_DIR, report: Path = REPORT,
-        figure: Path = FIGURE, summary_file: Path = SUMMARY) -> dict[str, Any]:
+        figure: Path = FIGURE, summary_file: Path = SUMMARY,
+        protocols_file: Path = PROTOCOLS, ceiling_file: Path = CEILING) -> dict[str, Any]:
     began = time.time()  # the stage's start, and its MLflow run's
     loaded = load_params(params, list(overrides or []))
     cfg = evaluate_config(loaded, params)
@@ -275,7 +279,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                          **summarise(list(per_seed[cell].values()))}
     found = effects(ablation.cells, summary)
     text = report_markdown(cfg, ablation, headline, setups, summary, per_seed, found,
-                           len(test))
+                           len(test), read_report(protocols_file), read_report(ceiling_file))
     from quadtrav.evaluate.figures import comparison_figure
     from quadtrav.figures import save_png
 
@@ -333,7 +337,9 @@ def report_markdown(cfg: EvaluateConfig, ablation: AblationConfig,
                     headline: dict[str, dict[str, Any]],
                     setups: dict[str, tuple[str, list[str]]], summary: dict[str, Any],
                     per_seed: dict[str, dict[str, dict[str, Any]]],
-                    found: list[dict[str, Any]], test_samples: int) -> str:
+                    found: list[dict[str, Any]], test_samples: int,
+                    protocols: dict[str, Any] | None = None,
+                    ceiling: dict[str, Any] | None = None) -> str:
     """The report: generated from the results only, every figure from the files above;
     each headline model's setup from its checkpoint's record (:func:`headline_setups`)."""
     seeds = ", ".join(str(s) for s in ablation.seeds)
@@ -379,6 +385,9 @@ def report_markdown(cfg: EvaluateConfig, ablation: AblationConfig,
         f"{_pct(max(geo['traversable_share'], 1 - geo['traversable_share']))} "
         "(everything called traversable).",
         "",
+    ]
+    lines += protocols_section(protocols, ceiling, cfg.test_set)
+    lines += [
         "## The ablation grid",
         "",
         f"Every cell trained with seeds {seeds} under one budget: {ablation.max_samples:,} "
@@ -429,6 +438,17 @@ def report_markdown(cfg: EvaluateConfig, ablation: AblationConfig,
         lines.append(f"| {family} | " + " | ".join(
             _pct(headline[n]["per_family"][family]["accuracy"]) for n in headline) + " |")
     return "\n".join(lines) + "\n"
+
+
+def read_report(path: Path) -> dict[str, Any] | None:
+    """A stage's JSON report, or None where that stage has not run (its section then says
+    how to run it); an unreadable file is one error naming it."""
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise QuadtravError(path, f"cannot read ({exc})") from exc
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -102,3 +102,76 @@ def protocols_figure(result: dict[str, Any]) -> Figure:
                  fontsize=10)
     ax.legend(fontsize=8, loc="lower right")
     return fig
+
+
+def verdict(result: dict[str, Any]) -> str:
+    """Which protocol, if any, puts both paper figures inside our intervals; else the one
+    closest to them (the smallest summed distance of our means from the paper's)."""
+    paper = result.get("paper", {})
+    setups = [s for s in result["setups"] if s in paper]
+    if not setups:
+        return "The paper gives no figure for these setups."
+    protocols = [p for p in LABELS if all(p in result["setups"][s]["protocols"]
+                                          for s in setups)]
+
+    def inside(protocol: str) -> bool:
+        rows = [result["setups"][s]["protocols"][protocol] for s in setups]
+        return all(row["accuracy_interval"][0] is not None
+                   and row["accuracy_interval"][0] <= paper[s] <= row["accuracy_interval"][1]
+                   for s, row in zip(setups, rows, strict=True))
+
+    def distance(protocol: str) -> float:
+        return sum(abs(result["setups"][s]["protocols"][protocol]["mean"]["accuracy"]
+                       - paper[s]) for s in setups)
+
+    figures = " -> ".join(_pct(paper[s]) for s in setups)
+    matching = [p for p in protocols if inside(p)]
+    if matching:
+        return ("Protocols that put both of the paper's figures (" + figures + ") inside our "
+                "95% intervals: " + ", ".join(f"**{LABELS[p]}**" for p in matching) + ".")
+    closest = min(protocols, key=distance)
+    ours = " -> ".join(_pct(result["setups"][s]["protocols"][closest]["mean"]["accuracy"])
+                       for s in setups)
+    return (f"No protocol reproduces {figures}: none puts both figures inside our 95% "
+            f"intervals. The closest is **{LABELS[closest]}**, at {ours}.")
+
+
+def ceiling_lines(ceiling: dict[str, Any], set_name: str) -> list[str]:
+    """The approach probe's ceiling on a set and every classifier's expected accuracy."""
+    entry = ceiling.get("sets", {}).get(set_name)
+    if not entry:
+        return []
+    low, high = entry["ceiling_interval"]
+    lines = [f"The approach probe on `{set_name}` ({entry['poses']} poses, "
+             f"{ceiling['repeats']} walks each, {_pct(entry['reached'])} of walks reached "
+             f"their pose): **ceiling {_pct(entry['ceiling'])}** [{_pct(low)}, {_pct(high)}], "
+             f"d {_pct(entry['d'])}. Expected accuracy of each classifier on the same poses:",
+             ""]
+    for name, row in entry["classifiers"].items():
+        a, b = row["expected_accuracy_interval"]
+        lines.append(f"- {name}: {_pct(row['expected_accuracy'])} [{_pct(a)}, {_pct(b)}]"
+                     f" (against the dataset's labels at these poses: "
+                     f"{_pct(row['label_accuracy'])})")
+    return lines
+
+
+def protocols_section(result: dict[str, Any] | None,
+                      ceiling: dict[str, Any] | None, test_set: str) -> list[str]:
+    """The comparison report's section on evaluation protocols and the label ceiling."""
+    lines = ["## Evaluation protocols: where a 96% can come from", ""]
+    if result is None:
+        return lines + ["Not measured yet: run `dvc repro protocols`.", ""]
+    lines += [
+        "The paper does not say how its test set was drawn. The same two setups (the "
+        "ablation cells, the grid's budget, seeds " + ", ".join(map(str, result["seeds"]))
+        + ") trained and scored under four protocols, each stopping early on its own "
+        "validation data (`dvc repro protocols`, `reports/protocols.json`). Leakage: the "
+        "share of test patches with a training patch of the same map within 5 cm and 5 "
+        "degrees. Intervals: 95%, bootstrap over the test terrains, mean of the seeds' "
+        "bounds.", "", "![protocols](protocols.png)", "", protocols_markdown(result), "",
+        verdict(result), "", "What each figure means for a user who runs the model on "
+        "terrain it has never seen:", "", protocols_meaning(), ""]
+    if ceiling is not None:
+        lines += ["## The label ceiling where the test samples are", ""]
+        lines += ceiling_lines(ceiling, test_set) + [""]
+    return lines
