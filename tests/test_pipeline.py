@@ -42,6 +42,11 @@ def tiny_pipeline_params(root: Path) -> str:
     cfg.navigate.merge_with({"episodes_per_terrain": 1, "timeout_s": 12.0, "workers": 1})
     cfg.navigate.episodes.merge_with({"min_distance_m": 1.5, "max_distance_m": 3.5})
     cfg.experiment.merge_with({"max_samples": 1000, "epoch_samples": 500})
+    cfg.protocols.setups = OmegaConf.create({"baseline": "baseline-tiny",
+                                             "improved": "improved-tiny"})
+    cfg.protocols.bootstrap = 20
+    cfg.ceiling.merge_with({"sets": ["test"], "poses": 8, "repeats": 2, "bootstrap": 20,
+                            "workers": 1})
     return params_text(cfg)
 
 
@@ -54,7 +59,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     first = dvc("repro")
     stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved", "experiment",
               "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "calibrate", "maps",
-              "compare", "navigate")
+              "protocols", "ceiling", "compare", "navigate")
     for stage in stages:
         assert f"Running stage '{stage}'" in first, stage
     for model in ("baseline", "improved"):
@@ -76,6 +81,10 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
             "4 heightmaps (train60), 5-5-5, Adadelta, seed 0 |") in report
     assert "| improved | 60 heightmaps, 32-64-128, Adam | 96% |" in report
     assert all(f"| {cell} |" in report for cell in CELLS)
+    assert "## Evaluation protocols" in report and "held-out trajectories" in report
+    assert "The approach probe on `test`" in report
+    for name in ("protocols", "ceiling"):
+        assert workspace[f"reports/{name}.json"]["data"], name
     navigation = workspace["reports/navigation.json"]["data"]
     assert set(navigation["sources"]) == {"none", "geometric", "baseline", "improved"}
 
@@ -91,7 +100,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     # the experiment follows the ablation grid too: it reuses a cell's seed trained from its
     # own config (quadtrav.experiment.run.ablation_seed_for)
     for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare",
-                  "navigate", "experiment"):
+                  "navigate", "experiment", "protocols", "ceiling"):
         assert f"Running stage '{stage}'" in second, stage
     for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny"):
         assert f"Running stage '{stage}'" not in second, stage

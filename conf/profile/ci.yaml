@@ -55,3 +55,12 @@ navigate:
 experiment:                   # the `experiment` stage (dvc exp grids): the CI ablation's
   max_samples: 20000          # budget (conf/ablation/ci.yaml), so it checks the stage runs
   epoch_samples: 10000
+
+protocols:                    # the CI ablation's two cells under every protocol, 3 seeds
+  bootstrap: 200              # each at the CI grid's budget: 12 short runs, ~3 min
+
+ceiling:
+  sets: [test]                # the approach probe on the 8 test terrains only,
+  poses: 48                   # 6 poses per family,
+  repeats: 4                  # 4 walks each: ~200 walks, about a minute on 2 cores
+  bootstrap: 100

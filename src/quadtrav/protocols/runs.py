@@ -54,12 +54,21 @@ def score(label: np.ndarray, prob: np.ndarray, terrain: np.ndarray, threshold: f
 
 
 def make_split(name: str, source: PatchSet, cfg: ProtocolsConfig) -> Split:
+    """The split ``name`` of ``source``; one error where a side of it would be empty."""
+    where = f"data/datasets/{source.meta.get('set', 'dataset')}.npz"
     if name == "trajectories":
         try:
-            return trajectory_split(source, cfg.holdout_share, cfg.seed)
+            split = trajectory_split(source, cfg.holdout_share, cfg.seed)
         except ValueError as exc:
-            raise QuadtravError(source.meta.get("set", "dataset"), str(exc)) from exc
-    return patch_split(len(source), cfg.fractions, cfg.seed)
+            raise QuadtravError(where, str(exc)) from exc
+    else:
+        split = patch_split(len(source), cfg.fractions, cfg.seed)
+    for side in ("train", "val", "test"):
+        if not len(getattr(split, side)):
+            raise QuadtravError(where, f"the {name} split leaves no {side} samples (too few "
+                                       "starts or patches; see protocols.holdout_share and "
+                                       "protocols.fractions)")
+    return split
 
 
 def held_out_terrains(setup: str, cell: str, seeds: list[int], ablation_dir: Path,

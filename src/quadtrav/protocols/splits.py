@@ -32,24 +32,24 @@ class Split:
 
 
 def trajectory_split(patch_set: PatchSet, holdout_share: float, seed: int) -> Split:
-    """Per map, a seeded ``holdout_share`` of its starts (at least two where it has three or
-    more) held out, alternately to validation and test; every other start trains. Raises
-    ``ValueError`` when the set does not record its samples' starts."""
+    """Per map, a seeded ``holdout_share`` of its starts held out (at least two where it
+    has three or more, one where it has two, none where it has one), alternately to
+    validation and test (the alternation runs on across maps); every other start trains.
+    Raises ``ValueError`` when the set does not record its samples' starts."""
     if (patch_set.group < 0).any():
         raise ValueError("the set does not record each sample's start (group): rebuild it "
                          "with the dataset stage")
     rng = np.random.default_rng(seed)
     side = np.zeros(len(patch_set), np.int8)  # 0 train, 1 val, 2 test
+    turn = 0
     for terrain in np.unique(patch_set.terrain):
         rows = np.flatnonzero(patch_set.terrain == terrain)
         starts = np.unique(patch_set.group[rows])
-        held = int(round(holdout_share * len(starts)))
-        if len(starts) >= 3:
-            held = max(held, 2)
+        held = max(int(round(holdout_share * len(starts))), 2)
         held = min(held, len(starts) - 1)
-        chosen = rng.permutation(starts)[:held]
-        for k, start in enumerate(chosen):
-            side[rows[patch_set.group[rows] == start]] = 1 + k % 2
+        for start in rng.permutation(starts)[:held]:
+            side[rows[patch_set.group[rows] == start]] = 1 + turn % 2
+            turn += 1
     return Split(*(np.flatnonzero(side == k) for k in range(3)))
 
 
