@@ -251,6 +251,64 @@ stages:
       metrics:
         - reports/ablation/${key}.json:
             cache: false
+  protocols:
+    # the paper's two setups (ablation cells) under four evaluation protocols: held-out
+    # terrains, held-out trajectories, a random patch split, the patch split with test as
+    # validation (conf/protocols/default.yaml)
+    cmd: python -m quadtrav.protocols
+    deps:
+      - data/datasets
+      - data/ablation   # the held-out terrains protocol scores the cells' own seeds
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/ablation/__init__.py
+      - src/quadtrav/ablation/config.py
+      - src/quadtrav/ablation/stage.py
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/evaluate/__init__.py
+      - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/config.py
+      - src/quadtrav/evaluate/figures.py
+      - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/protocols
+      - src/quadtrav/train/__init__.py
+      - src/quadtrav/train/callbacks.py
+      - src/quadtrav/train/checkpoint.py
+      - src/quadtrav/train/config.py
+      - src/quadtrav/train/data.py
+      - src/quadtrav/train/model.py
+      - src/quadtrav/train/module.py
+      - src/quadtrav/train/patches.py
+      - src/quadtrav/train/stage.py
+    params:
+      - protocols
+      - ablation
+      - models
+      - optimizers
+      - train
+      - evaluate.test_set
+      - evaluate.threshold
+      - evaluate.paper
+    outs:
+      - data/protocols:
+          persist: true   # seeds already trained are kept: an interrupted stage resumes
+    metrics:
+      - reports/protocols.json:
+          cache: false
+    plots:
+      - reports/protocols.png:
+          cache: false
   evaluate:
     cmd: python -m quadtrav.evaluate
     deps:
@@ -405,12 +463,81 @@ stages:
     plots:
       - reports/maps:
           cache: false
+  ceiling:
+    # the approach probe: R walks toward sampled poses of test and val, the label ceiling
+    # where the samples are and every classifier's expected accuracy there
+    cmd: python -m quadtrav.ceiling
+    deps:
+      - data/terrains
+      - data/datasets
+      - data/models
+      - data/evaluation/geometric.json
+      - reports/dataset.json   # same-time and pose-matched d, shown beside the probe's
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
+      - src/quadtrav/heightmap.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/parallel.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/ceiling
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/labels.py
+      - src/quadtrav/dataset/patches.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/evaluate/__init__.py
+      - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/config.py
+      - src/quadtrav/evaluate/figures.py
+      - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/evaluate/map_figure.py
+      - src/quadtrav/evaluate/map_stage.py
+      - src/quadtrav/evaluate/maps.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/robot
+      - src/quadtrav/rollouts/__init__.py
+      - src/quadtrav/rollouts/config.py
+      - src/quadtrav/rollouts/figure.py
+      - src/quadtrav/rollouts/records.py
+      - src/quadtrav/rollouts/stage.py
+      - src/quadtrav/rollouts/trials.py
+      - src/quadtrav/terrain/__init__.py
+      - src/quadtrav/terrain/figure.py
+      - src/quadtrav/train/__init__.py
+      - src/quadtrav/train/checkpoint.py
+      - src/quadtrav/train/config.py
+      - src/quadtrav/train/model.py
+    params:
+      - ceiling
+      - robot
+      - rollouts
+      - dataset.same_patch
+      - dataset.patch
+      - evaluate.models
+      - evaluate.threshold
+    outs:
+      - data/ceiling:
+          persist: true   # terrains already walked are kept: an interrupted stage resumes
+    metrics:
+      - reports/ceiling.json:
+          cache: false
+    plots:
+      - reports/ceiling.png:
+          cache: false
   compare:
     cmd: python -m quadtrav.evaluate.compare
     deps:
       - data/datasets
       - data/ablation
       - reports/metrics
+      - reports/protocols.json
+      - reports/ceiling.json
       - src/quadtrav/__init__.py
       - src/quadtrav/atomic.py
       - src/quadtrav/config.py
@@ -433,6 +560,8 @@ stages:
       - src/quadtrav/evaluate/geometric.py
       - src/quadtrav/evaluate/metrics.py
       - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/protocols/__init__.py
+      - src/quadtrav/protocols/report.py
       - src/quadtrav/train/__init__.py
       - src/quadtrav/train/checkpoint.py
       - src/quadtrav/train/config.py
