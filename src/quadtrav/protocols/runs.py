@@ -126,12 +126,15 @@ def trained_seed(setup: str, cell: str, split_name: str, parts: dict[str, PatchS
     from quadtrav.train.stage import TrainingData, train_model
 
     size = loaded.models[model].patch_size
-    path = Path(str(parts["train"].meta.get("set", "dataset")))
+
+    def tensors(side: str) -> Any:  # validation and test parts may hold one class
+        return patch_tensors(parts[side], Path(f"{base}[{split_name}:{side}]"), size,
+                             both_classes=side == "train")
+
     split_sha = hashlib.sha256(json.dumps([source_sha, split_key]).encode()).hexdigest()
-    data = TrainingData(patch_tensors(parts["train"], path, size),
-                        patch_tensors(parts["val"], path, size),
+    data = TrainingData(tensors("train"), tensors("val"),
                         {"train": f"{split_sha}:train", "val": f"{split_sha}:val"})
-    scorer = SetScorer(patch_tensors(parts["test"], path, size).patches)
+    scorer = SetScorer(tensors("test").patches)
     print(f"protocols {setup}: {split_name}, seed {seed}: training", flush=True)
     metrics = train_model(loaded, model, params, str(params), name=f"s{seed}",
                           run_label=f"protocol-{setup}-{split_name}-s{seed}",

@@ -46,9 +46,10 @@ def load_patches(path: str | Path, patch_size: int | None = None,
 
 
 def patch_tensors(patch_set: PatchSet, path: str | Path, patch_size: int | None = None,
-                  size_key: str = "patch_size") -> PatchTensors:
+                  size_key: str = "patch_size", both_classes: bool = True) -> PatchTensors:
     """A PatchSet already in memory (read from ``path``, or cut from it) for training,
-    checked as :func:`load_patches` checks a file."""
+    checked as :func:`load_patches` checks a file (``both_classes=False``: a set only
+    scored, never trained on, may hold one class)."""
     path = Path(path)
     if len(patch_set) == 0:
         raise QuadtravError(path, "dataset has no patches")
@@ -62,7 +63,7 @@ def patch_tensors(patch_set: PatchSet, path: str | Path, patch_size: int | None 
             raise QuadtravError(path, "patches contain NaN or infinite heights")
     labels = patch_set.label.astype(np.int64)
     classes = np.unique(labels)
-    if len(classes) < 2:
+    if len(classes) < 2 and both_classes:
         kind = "traversable (1)" if classes[0] == 1 else "non-traversable (0)"
         raise QuadtravError(path, f"all {len(labels)} labels are {kind}: a classifier needs "
                                   "both classes")
