@@ -29,7 +29,6 @@ degrees). And ``reports/protocols.png``. Each seed's result is kept in
 from __future__ import annotations
 
 import json
-import statistics
 import time
 from pathlib import Path
 from typing import Any
@@ -62,20 +61,22 @@ FIGURE = Path("reports/protocols.png")
 
 
 def summary(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """Mean and sample sd over seeds of each metric, and the mean interval bounds."""
+    """Mean and sample sd over seeds of each metric (None where a seed's is undefined, as
+    the AUC of a one-class test split), and the mean interval bounds."""
     rows = list(per_seed.values())
 
-    def column(key: str) -> list[float]:
-        return [float("nan") if row[key] is None else float(row[key]) for row in rows]
+    def column(key: str) -> np.ndarray:
+        return np.array([np.nan if row[key] is None else row[key] for row in rows], float)
 
     def finite(value: float) -> float | None:
-        return round(value, 6) if np.isfinite(value) else None
+        return round(float(value), 6) if np.isfinite(value) else None
 
-    return {"mean": {k: finite(statistics.fmean(column(k))) for k in METRICS},
-            "std": {k: finite(statistics.stdev(column(k))) if len(rows) > 1 else 0.0
+    bounds = np.array([[np.nan if b is None else b for b in row["accuracy_interval"]]
+                       for row in rows], float)
+    return {"mean": {k: finite(column(k).mean()) for k in METRICS},
+            "std": {k: finite(column(k).std(ddof=1)) if len(rows) > 1 else 0.0
                     for k in METRICS},
-            "accuracy_interval": [finite(statistics.fmean(row["accuracy_interval"][i]
-                                                          for row in rows)) for i in (0, 1)],
+            "accuracy_interval": [finite(v) for v in bounds.mean(axis=0)],
             "test_samples": rows[0]["samples"],
             "test_traversable_share": rows[0]["traversable_share"]}
 
