@@ -51,6 +51,7 @@ def tiny_pipeline_params(root: Path) -> str:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)  # every stage twice, a dvc exp queue: ~10 min alone on 2 cores
 def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isolated_mlflow):
     def dvc(*args: str) -> str:
         return run_dvc(repo_copy, *args)
