@@ -1,10 +1,10 @@
 """One protocol run: a setup's seed trained on a split and scored on its test part.
 
-Each result is kept in ``data/protocols/<setup>/<split>/s<seed>.json`` under a key of what it
-was made from: the seed's whole config, the sha256 of the set it splits, the split's
-settings, the threshold and bootstrap, and the code of this module and of
-:mod:`quadtrav.protocols.splits` with everything they import (the trainer's included), so
-a change to the stage's reporting keeps what was trained.
+Each result is kept in ``data/protocols/<setup>/<split>/s<seed>.result.json`` (beside the
+trainer's own files) under a key of what it was made from: the seed's whole config, the
+sha256 of the set it splits, the split's settings, the threshold and bootstrap, and the
+code of this module and of :mod:`quadtrav.protocols.splits` with everything they import
+(the trainer's included), so a change to the stage's reporting keeps what was trained.
 """
 
 from __future__ import annotations
@@ -112,7 +112,7 @@ def trained_seed(setup: str, cell: str, split_name: str, parts: dict[str, PatchS
            "source": source_sha, "split": split_key, "threshold": threshold,
            "bootstrap": cfg.bootstrap, "code": code}
     seed_dir = out_dir / setup / split_name
-    cache = seed_dir / f"s{seed}.json"
+    cache = seed_dir / f"s{seed}.result.json"  # beside the trainer's s<seed>.json
     if cache.is_file():
         try:
             cached = json.loads(cache.read_text())

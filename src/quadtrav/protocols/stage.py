@@ -22,8 +22,9 @@ accuracy with a 95% interval (a bootstrap over the test split's terrains), AUC a
 their mean and sd over seeds, the split's sizes and its **leakage**: the share of test
 patches with a training patch of the same map within ``protocols.leakage`` (5 cm and 5
 degrees). And ``reports/protocols.png``. Each seed's result is kept in
-``data/protocols/<setup>/<split>/s<seed>.json`` under a key of everything it was made from
-(:mod:`quadtrav.protocols.runs`), so an interrupted stage resumes with the next seed.
+``data/protocols/<setup>/<split>/s<seed>.result.json`` under a key of everything it was
+made from (:mod:`quadtrav.protocols.runs`), so an interrupted stage resumes with the next
+seed.
 """
 
 from __future__ import annotations
