@@ -152,6 +152,21 @@ def ceiling_lines(ceiling: dict[str, Any], set_name: str) -> list[str]:
         lines.append(f"- {name}: {_pct(row['expected_accuracy'])} [{_pct(a)}, {_pct(b)}]"
                      f" (against the dataset's labels at these poses: "
                      f"{_pct(row['label_accuracy'])})")
+    names = list(entry["classifiers"])
+    dataset = entry.get("dataset", {})
+    lines += ["", "| family | poses | walks reached | ceiling [95%] | d (probe) | d (same time) | "
+              + " | ".join(f"{n}: expected accuracy" for n in names) + " |",
+              "|---|---|---|---|---|---|" + "---|" * len(names)]
+    rows = [*entry["families"].items(), ("all", entry)]
+    for family, row in rows:
+        a, b = row["ceiling_interval"]
+        same = (dataset.get("same_time_d") if family == "all"
+                else dataset.get("families", {}).get(family, {}).get("same_time_d"))
+        lines.append(f"| {family} | {row['poses']} | {_pct(row['reached'])} | "
+                     f"{_pct(row['ceiling'])} [{_pct(a)}, {_pct(b)}] | {_pct(row['d'])} | "
+                     f"{_pct(same)} | " + " | ".join(
+                         _pct(row["classifiers"][n]["expected_accuracy"]) for n in names)
+                     + " |")
     return lines
 
 
