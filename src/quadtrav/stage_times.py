@@ -50,6 +50,8 @@ def dvc_stage(tags: dict[str, str]) -> str | None:
         return stage
     if tags.get("ablation"):
         return f"ablation@{tags.get('cell', '?')}"
+    if tags.get("protocol_split"):
+        return "protocols"
     if tags.get("experiment"):
         return "experiment"
     return f"train@{tags.get('model', '?')}"
