@@ -167,6 +167,7 @@ models:
     pool_size: 2
     dense: 128
     dropout: 0.0
+    zero_sum_first_layer: true
   improved:
     optimizer:
       name: adam
@@ -185,6 +186,7 @@ models:
     pool_size: 2
     dense: 128
     dropout: 0.5
+    zero_sum_first_layer: true
 train: {seed: 0, max_samples: 1750000, epoch_samples: 0, max_epochs: 100, patience: 2,
   batch_size: 256, val_set: val, num_workers: 0, accelerator: auto, deterministic: true,
   num_threads: 2, progress_bar: true, target: hard}
@@ -275,6 +277,7 @@ model:
   pool_size: 2
   dense: 128
   dropout: 0.5
+  zero_sum_first_layer: true
 optimizer:
   name: adam
   lr: 0.001

@@ -19,3 +19,4 @@ pool: last            # "followed by max pooling": one 2x2 pool after the conv s
 pool_size: 2
 dense: 128
 dropout: 0.0
+zero_sum_first_layer: true   # first-layer kernels sum to zero: height differences only, maps in one pass

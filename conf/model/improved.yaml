@@ -20,3 +20,4 @@ pool: each            # "MaxPooling layers for spatial down sampling": after eve
 pool_size: 2
 dense: 128
 dropout: 0.5
+zero_sum_first_layer: true   # first-layer kernels sum to zero: height differences only, maps in one pass

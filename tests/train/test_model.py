@@ -147,3 +147,27 @@ def test_unknown_model_and_bad_train_values_are_named():
         train_config(compose(["train.accelerator=tpu"]))
     with pytest.raises(QuadtravError, match=r"train\.target: must be one of hard, soft"):
         train_config(compose(["train.target=fuzzy"]))
+
+
+@pytest.mark.parametrize("name", ["baseline", "improved"])
+def test_zero_sum_first_layer_ignores_a_constant_offset(name):
+    """Both configs' first-layer kernels sum to zero, so adding a constant to a patch (a
+    different ground height under the robot) leaves the logits unchanged; without the
+    constraint it does not."""
+    cfg = compose()
+    arch = model_config(cfg, name).architecture()
+    assert arch["zero_sum_first_layer"]
+    torch.manual_seed(0)
+    patches = torch.randn(8, 1, 32, 32) * 0.05
+    for zero_sum in (True, False):
+        net = build_cnn({**arch, "zero_sum_first_layer": zero_sum}).eval()
+        with torch.no_grad():
+            for p in net.parameters():  # away from the init, so the test is not about it
+                p.add_(torch.randn_like(p) * 0.1)
+            shifted = net(patches + 0.7)
+            same = torch.allclose(net(patches), shifted, atol=1e-5, rtol=1e-4)
+        assert same == zero_sum
+    first = net.features[0][0]
+    assert type(first) is torch.nn.Conv2d  # the unconstrained net's plain conv
+    kernels = build_cnn(arch).features[0][0].effective_weight()
+    assert kernels.sum(dim=(1, 2, 3)).abs().max() < 1e-6

@@ -91,9 +91,11 @@ def test_improved_model_trains_to_high_accuracy(tmp_path, monkeypatch):
     data = tmp_path / "data/datasets"
     synthetic_set(600, seed=5, patch=24).save(data / "train60.npz")
     synthetic_set(200, seed=6, patch=24).save(data / "val.npz")
-    metrics = train(tmp_path, monkeypatch, "improved", overrides=["train.max_samples=1200"])
+    # Three passes: its zero-sum first layer sees the steps' edges only, not their height
+    # over the ground, and needs more than two passes over 600 patches to learn them.
+    metrics = train(tmp_path, monkeypatch, "improved", overrides=["train.max_samples=2400"])
     assert metrics["best_val_acc"] >= 0.9
-    assert metrics["epochs_run"] == 2
+    assert metrics["epochs_run"] == metrics["max_epochs"] == 3  # train.max_epochs caps it
 
 
 def test_group_override_composes_conf_instead_of_params(project):

@@ -83,6 +83,10 @@ class ModelConfig:
     """Width of the hidden dense layer (ReLU) before the 2-way output."""
     dropout: float
     """Dropout after the hidden dense layer (0 = none)."""
+    zero_sum_first_layer: bool
+    """Each first-layer kernel sums to zero (its mean subtracted in the forward pass): the
+    network sees height differences only, and a map can be computed in one shared pass
+    (:class:`quadtrav.train.model.ZeroSumConv2d`)."""
     optimizer: Any
     """An optimizer config from ``conf/optimizer/`` (checked by :func:`optimizer_config`)."""
 
@@ -193,6 +197,9 @@ def _check_model(model: ModelConfig, key: str, where: str | Path) -> None:
         raise bad("pool", f"must be one of {', '.join(POOLINGS)}")
     if model.kernel_size < 1 or (model.padding == "same" and model.kernel_size % 2 == 0):
         raise bad("kernel_size", "must be positive (and odd with padding 'same')")
+    if model.zero_sum_first_layer and model.padding != "valid":
+        raise bad("zero_sum_first_layer", "needs padding 'valid' (a zero-padded border "
+                                          "breaks the cancellation of a constant offset)")
     if model.pool_size < 1:
         raise bad("pool_size", "must be at least 1")
     if model.dense < 1:

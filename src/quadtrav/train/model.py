@@ -7,6 +7,13 @@ network returns logits (class 1 = traversable); :func:`traversable_probability` 
 the softmax. ``features`` (the conv trunk) and ``head`` (the dense layers) are separate
 modules, so the trunk can run over a whole map at once.
 
+With ``zero_sum_first_layer``, each first-layer kernel has its mean subtracted in the
+forward pass (:class:`ZeroSumConv2d`): with ``valid`` padding every first-layer output is a
+full dot product with a kernel that sums to zero, so a constant added to the whole patch
+cancels exactly and the network sees height differences only. The ground height each patch
+subtracts then changes nothing past the first layer, which is what lets neighbouring poses
+share one pass over a map (:mod:`quadtrav.maps.dense`).
+
 With 32 x 32 patches, ``valid`` padding and 2 x 2 pooling:
 
 - baseline (5-5-5, pool after the last block): 32 -> 30 -> 28 -> 26 -> pool 13, so
@@ -40,24 +47,42 @@ def _pools_after(pool: str, block: int, blocks: int) -> bool:
     return pool == "each" or (pool == "last" and block == blocks - 1)
 
 
+class ZeroSumConv2d(nn.Conv2d):
+    """A convolution whose every kernel (over its input channels and taps) sums to zero:
+    the stored weight's mean is subtracted in each forward pass, so the optimizer trains
+    the stored weight freely and the constraint holds exactly, by construction."""
+
+    def effective_weight(self) -> torch.Tensor:
+        """The kernels the convolution applies: the stored ones less their means."""
+        return self.weight - self.weight.mean(dim=(1, 2, 3), keepdim=True)
+
+    def forward(self, inputs: torch.Tensor) -> torch.Tensor:
+        return self._conv_forward(inputs, self.effective_weight(), self.bias)
+
+
 class TraversabilityCNN(nn.Module):
     """Conv blocks, a hidden dense layer and a 2-way output (logits)."""
 
     def __init__(self, *, patch_size: int, input_scale: float, filters: list[int],
                  kernel_size: int, padding: str, batchnorm: bool, pool: str, pool_size: int,
-                 dense: int, dropout: float):
+                 dense: int, dropout: float, zero_sum_first_layer: bool = False):
         super().__init__()
+        if zero_sum_first_layer and padding != "valid":
+            raise ValueError("zero_sum_first_layer needs valid padding: a zero-padded border "
+                             "breaks the cancellation of a constant offset")
         self.arch = {
             "patch_size": int(patch_size), "input_scale": float(input_scale),
             "filters": [int(f) for f in filters], "kernel_size": int(kernel_size),
             "padding": padding, "batchnorm": bool(batchnorm), "pool": pool,
             "pool_size": int(pool_size), "dense": int(dense), "dropout": float(dropout),
+            "zero_sum_first_layer": bool(zero_sum_first_layer),
         }
         self.input_scale = float(input_scale)
         blocks: list[nn.Module] = []
         in_channels = 1
         for i, out_channels in enumerate(filters):
-            layers: list[nn.Module] = [nn.Conv2d(
+            conv = ZeroSumConv2d if zero_sum_first_layer and i == 0 else nn.Conv2d
+            layers: list[nn.Module] = [conv(
                 in_channels, out_channels, kernel_size,
                 padding=0 if padding == "valid" else kernel_size // 2,
                 bias=not batchnorm,  # batchnorm's shift makes a conv bias redundant
