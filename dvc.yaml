@@ -373,14 +373,11 @@ stages:
       - src/quadtrav/errors.py
       - src/quadtrav/figures.py
       - src/quadtrav/fingerprint.py
-      - src/quadtrav/heightmap.py
       - src/quadtrav/npz.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
       - src/quadtrav/dataset/__init__.py
       - src/quadtrav/dataset/config.py
-      - src/quadtrav/dataset/labels.py
-      - src/quadtrav/dataset/patches.py
       - src/quadtrav/dataset/records.py
       - src/quadtrav/evaluate/__init__.py
       - src/quadtrav/evaluate/calibrate.py
@@ -389,13 +386,8 @@ stages:
       - src/quadtrav/evaluate/config.py
       - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
-      - src/quadtrav/evaluate/map_figure.py
-      - src/quadtrav/evaluate/map_stage.py
-      - src/quadtrav/evaluate/maps.py
       - src/quadtrav/evaluate/metrics.py
       - src/quadtrav/evaluate/stage.py
-      - src/quadtrav/rollouts/__init__.py
-      - src/quadtrav/rollouts/records.py
       - src/quadtrav/train/__init__.py
       - src/quadtrav/train/checkpoint.py
       - src/quadtrav/train/config.py
@@ -414,7 +406,7 @@ stages:
       - reports/calibration:
           cache: false
   maps:
-    cmd: python -m quadtrav.evaluate.map_stage
+    cmd: python -m quadtrav.maps
     deps:
       - data/terrains
       - data/datasets
@@ -440,11 +432,9 @@ stages:
       - src/quadtrav/evaluate/config.py
       - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
-      - src/quadtrav/evaluate/map_figure.py
-      - src/quadtrav/evaluate/map_stage.py
-      - src/quadtrav/evaluate/maps.py
       - src/quadtrav/evaluate/metrics.py
       - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/maps
       - src/quadtrav/rollouts/__init__.py
       - src/quadtrav/rollouts/records.py
       - src/quadtrav/train/__init__.py
@@ -488,16 +478,12 @@ stages:
       - src/quadtrav/dataset/__init__.py
       - src/quadtrav/dataset/config.py
       - src/quadtrav/dataset/labels.py
-      - src/quadtrav/dataset/patches.py
       - src/quadtrav/dataset/records.py
       - src/quadtrav/evaluate/__init__.py
       - src/quadtrav/evaluate/classifiers.py
       - src/quadtrav/evaluate/config.py
       - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
-      - src/quadtrav/evaluate/map_figure.py
-      - src/quadtrav/evaluate/map_stage.py
-      - src/quadtrav/evaluate/maps.py
       - src/quadtrav/evaluate/metrics.py
       - src/quadtrav/evaluate/stage.py
       - src/quadtrav/robot
@@ -607,9 +593,9 @@ stages:
       - src/quadtrav/dataset/patches.py
       - src/quadtrav/evaluate/__init__.py
       - src/quadtrav/evaluate/calibration.py
-      - src/quadtrav/evaluate/classifiers.py
       - src/quadtrav/evaluate/geometric.py
-      - src/quadtrav/evaluate/maps.py
+      - src/quadtrav/maps/__init__.py
+      - src/quadtrav/maps/format.py
       - src/quadtrav/navigate
       - src/quadtrav/robot
       - src/quadtrav/rollouts/__init__.py
@@ -620,10 +606,6 @@ stages:
       - src/quadtrav/rollouts/trials.py
       - src/quadtrav/terrain/__init__.py
       - src/quadtrav/terrain/figure.py
-      - src/quadtrav/train/__init__.py
-      - src/quadtrav/train/checkpoint.py
-      - src/quadtrav/train/config.py
-      - src/quadtrav/train/model.py
     params:
       - navigate
       - dwa

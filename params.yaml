@@ -225,7 +225,7 @@ evaluate:
   threshold: 0.5
   geometric: {fit_set: train60}
   bootstrap: {resamples: 1000, level: 0.95, seed: 0}
-  maps: {headings: 32, stride: 5, chunk: 8192}
+  maps: {headings: 32, stride: 5}
   paper:
     baseline: {accuracy: 0.82, cell: baseline-train12-adadelta, setup: '12 heightmaps,
         5-5-5, Adadelta'}

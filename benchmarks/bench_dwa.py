@@ -26,7 +26,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from quadtrav.config import section
-from quadtrav.evaluate.maps import TraversabilityMap, headings_of
+from quadtrav.maps.format import TraversabilityMap, headings_of
 from quadtrav.navigate.dwa import CostSource, State, dynamic_window, plan, window_axes
 from quadtrav.navigate.dwa_config import DWAConfig, check
 
@@ -59,7 +59,7 @@ def synthetic_map(seed: int = 0, cells: int = 41, resolution: float = 0.25,
         cx, cy = rng.uniform(0, coords[-1], 2)
         radius = rng.uniform(0.5, 1.0)
         prob[:, np.hypot(gx - cx, gy - cy) < radius] = 0.0
-    return TraversabilityMap(np.clip(prob, 0.0, 1.0), coords, coords, yaw, "synthetic")
+    return TraversabilityMap.grid(np.clip(prob, 0.0, 1.0), coords, coords, yaw, "synthetic")
 
 
 class GatherLookup:

@@ -10,8 +10,7 @@ bootstrap:
   seed: 0
 maps:
   headings: 32                 # IDSIA's 32 headings; the map's minimum is over all of them
-  stride: 5                    # every 5th grid cell: 0.25 m on the 0.05 m test maps
-  chunk: 8192                  # patches per inference batch (memory bound)
+  stride: 5                    # every 5th lattice point: 0.25 m apart (the patch samples are 0.05 m)
 # The paper's Table 1 (Bonde 2025), beside our figures in reports/comparison.md: each row's
 # accuracy and the ablation cell that matches its model, data and optimizer.
 paper:

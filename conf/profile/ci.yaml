@@ -40,7 +40,7 @@ evaluate:
   maps:
     headings: 8               # 45-degree steps (default 32), so maps take seconds; the
                               # planner interpolates between headings
-    stride: 2                 # every 2nd sample: 0.2 m cells, 31 x 31 per map
+    stride: 4                 # every 4th lattice point: 0.2 m apart, as the default's 0.25 m
 
 navigate:
   episodes_per_terrain: 6     # 48 episodes per source on the 8 test terrains: one episode

@@ -96,9 +96,14 @@ def traversability_map_command(
         metavar="HEIGHTMAP", help="a heightmap .npz, e.g. data/terrains/test/<map>.npz")],
     checkpoint: Annotated[Path, typer.Option(help="a trained CNN, data/models/<name>/best.ckpt")],
     headings: Annotated[int, typer.Option(min=1, help="equally spaced headings per cell")] = 32,
-    stride: Annotated[int, typer.Option(min=1, help="classify every n-th sample in x and y")] = 1,
-    margin_m: Annotated[float, typer.Option(min=0.0, help="skip cells this close to the edge")
+    stride: Annotated[int, typer.Option(
+        min=1, help="keep every n-th point of each heading's lattice (1: every point, at the "
+                    "patch's sample spacing)")] = 1,
+    margin_m: Annotated[float, typer.Option(min=0.0, help="skip poses this close to the edge")
                         ] = 0.0,
+    method: Annotated[str, typer.Option(
+        help="auto: one dense pass per heading for a zero-sum CNN; patches: the reference, "
+             "every patch cut and classified")] = "auto",
     out: Annotated[Path, typer.Option(help="folder for <heightmap stem>.npz and .png")] = Path(
         "reports/traversability"),
     dataset: Annotated[Path | None, typer.Option(
@@ -115,7 +120,7 @@ def traversability_map_command(
                       ] = Path("params.yaml"),
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
 ) -> None:
-    """Map a CNN's P(traversable) over a heightmap, at every cell and heading."""
+    """Map a CNN's P(traversable) over a heightmap, at every lattice point and heading."""
     import time
 
     from quadtrav.config import load_params, section
@@ -126,8 +131,8 @@ def traversability_map_command(
     try:
         heightmap = Heightmap.load(heightmap_file)
         from quadtrav.evaluate.classifiers import CNNClassifier
-        from quadtrav.evaluate.map_figure import map_figure
-        from quadtrav.evaluate.maps import traversability_map
+        from quadtrav.maps.compute import traversability_map
+        from quadtrav.maps.figure import map_figure
 
         classifier = CNNClassifier.from_checkpoint(checkpoint)
         patch_cfg = section(load_params(params), "dataset", DatasetConfig, params).patch
@@ -140,7 +145,7 @@ def traversability_map_command(
         started = time.perf_counter()
         try:
             tmap = traversability_map(heightmap, classifier, patch_cfg, headings, stride,
-                                      margin_m, progress=progress)
+                                      margin_m, method, progress=progress)
         except ValueError as exc:
             raise QuadtravError(heightmap_file, str(exc)) from exc
         seconds = time.perf_counter() - started
@@ -149,10 +154,13 @@ def traversability_map_command(
         png = save_png(map_figure(heightmap, [tmap], truth), out / f"{heightmap_file.stem}.png")
     except QuadtravError as error:
         fail(error)
-    ny, nx = tmap.prob.shape[1:]
-    typer.echo(f"wrote {npz} and {png}: {classifier.name} on {nx} x {ny} cells x {headings} "
-               f"headings, {100 * tmap.traversable_share():.1f}% of cells traversable in every "
-               f"heading (P >= 0.5), mapped in {seconds:.1f} s")
+    import numpy as np
+
+    poses = int(np.isfinite(tmap.prob).sum())
+    typer.echo(f"wrote {npz} and {png}: {classifier.name} at {poses:,} poses ({headings} "
+               f"headings, {tmap.meta['method']} path), {100 * tmap.traversable_share():.1f}% "
+               f"of the region traversable in every heading (P >= 0.5), mapped in "
+               f"{seconds:.1f} s")
 
 
 def _map_truth(heightmap, heightmap_file: Path, dataset: Path | None, rollouts: Path | None,
@@ -163,7 +171,7 @@ def _map_truth(heightmap, heightmap_file: Path, dataset: Path | None, rollouts: 
     from quadtrav.config import load_params, section
     from quadtrav.dataset.config import DatasetConfig
     from quadtrav.dataset.records import PatchSet
-    from quadtrav.evaluate.map_figure import truth_from_dataset, truth_from_rollouts
+    from quadtrav.maps.figure import truth_from_dataset, truth_from_rollouts
     from quadtrav.rollouts.config import RolloutsConfig
     from quadtrav.rollouts.records import TerrainRollouts
 

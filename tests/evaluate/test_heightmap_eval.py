@@ -21,7 +21,7 @@ from quadtrav.dataset.records import PatchSet
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.geometric import GeometricClassifier
 from quadtrav.evaluate.heightmap_eval import evaluate_heightmaps, load_setup, stored_calibration
-from quadtrav.evaluate.maps import TraversabilityMap
+from quadtrav.maps.format import TraversabilityMap
 from quadtrav.rollouts.records import TerrainRollouts
 from quadtrav.terrain.importer import import_to
 from quadtrav.train.checkpoint import save_checkpoint
@@ -95,7 +95,9 @@ def test_end_to_end_writes_every_output_deterministically(project, monkeypatch):
         assert row["ci95"]["accuracy"]["low"] <= row["accuracy"] <= \
             row["ci95"]["accuracy"]["high"]
     tmap = TraversabilityMap.load(folder / "maps" / "baseline.npz")
-    assert tmap.prob.shape == (4, 9, 9) and tmap.meta["terrain"] == "box"
+    assert tmap.headings == 4 and tmap.meta["terrain"] == "box"
+    assert tmap.meta["method"] == "dense"  # the random-weight baseline: zero-sum kernels
+    assert tmap.to_grid().prob.shape[1:] == (17, 17)  # 4 m at 0.25 m (stride 5 x 0.05 m)
     rollouts = TerrainRollouts.load(folder / "rollouts.npz")
     assert rollouts.n_trials == ROLLOUTS["trials_per_map"] and rollouts.meta["map"] == "box"
 

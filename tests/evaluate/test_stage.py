@@ -23,13 +23,14 @@ from quadtrav import tracking
 from quadtrav.ablation import stage as ablation_stage
 from quadtrav.dataset.records import PatchSet
 from quadtrav.errors import QuadtravError
-from quadtrav.evaluate import compare, map_stage
+from quadtrav.evaluate import compare
 from quadtrav.evaluate import stage as evaluate_stage
 from quadtrav.evaluate.classifiers import CNNClassifier
 from quadtrav.evaluate.geometric import GeometricClassifier
-from quadtrav.evaluate.maps import TraversabilityMap, headings_of
 from quadtrav.evaluate.metrics import classification_metrics
 from quadtrav.heightmap import Heightmap
+from quadtrav.maps import stage as map_stage
+from quadtrav.maps.format import TraversabilityMap, headings_of
 from quadtrav.train import stage as train_stage
 from quadtrav.train.checkpoint import read_checkpoint, save_checkpoint
 from quadtrav.train.model import build_cnn
@@ -66,7 +67,7 @@ def params_yaml() -> str:
     for name in cfg.models:
         cfg.models[name].patch_size = PATCH
     cfg.evaluate.bootstrap.resamples = 50
-    cfg.evaluate.maps.merge_with({"headings": HEADINGS, "stride": 10, "chunk": 64})
+    cfg.evaluate.maps.merge_with({"headings": HEADINGS, "stride": 10})
     cfg.navigate.tune.set = "test"  # only the test terrains are mapped here
     cfg.ablation = OmegaConf.merge(cfg.ablation, {"seeds": SEEDS, "max_samples": 400,
                                                   "epoch_samples": 200, "patience": 2})
@@ -293,13 +294,17 @@ def test_maps_cover_every_terrain_and_classifier(mapped, project):
             assert tmap.headings == HEADINGS
             np.testing.assert_allclose(tmap.yaw, headings_of(HEADINGS))
             assert tmap.meta["terrain"] == terrain and tmap.meta["stride"] == 10
-            assert tmap.prob.shape == (HEADINGS, 7, 7)  # 61 samples, every 10th
-            assert np.all((tmap.prob >= 0) & (tmap.prob <= 1))
+            step = 10 * tmap.meta["lattice"]["spacing_m"]  # every 10th lattice point
+            assert tmap.step == pytest.approx(step)
+            grid = tmap.to_grid()  # the terrain (61 samples) on cells of that step
+            cells = int(np.floor(60 * tmap.meta["resolution"] / step + 1e-9)) + 1
+            assert grid.prob.shape == (HEADINGS, cells, cells)
+            assert np.all((grid.prob >= 0) & (grid.prob <= 1))
     assert sorted(p.stem for p in Path("reports/maps").glob("*.png")) == sorted(MAPPED)
-    # the step ahead of the robot on the steps terrain: not everywhere traversable
+    # the step ahead of the robot on the steps terrain: less traversable than the hills
     flat = TraversabilityMap.load("data/maps/improved/hills_000.npz")
     step = TraversabilityMap.load("data/maps/improved/steps_001.npz")
-    assert step.traversable_share() < flat.traversable_share()
+    assert step.minimum().mean() < flat.minimum().mean()
 
 
 def test_maps_stage_run_spans_the_stage(mapped, project, isolated_mlflow):

@@ -11,9 +11,10 @@ from pathlib import Path
 import pytest
 
 from quadtrav import fingerprint
-from quadtrav.evaluate import compare, map_stage
+from quadtrav.evaluate import compare
 from quadtrav.evaluate.classifiers import CNNClassifier
 from quadtrav.heightmap import Heightmap
+from quadtrav.maps import stage as map_stage
 from tests.conftest import edited_package
 
 from .test_heightmap_eval import FAST, invoke

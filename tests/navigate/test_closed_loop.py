@@ -23,8 +23,9 @@ from quadtrav.config import compose, params_text
 from quadtrav.dataset.config import PatchConfig
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.geometric import GeometricClassifier
-from quadtrav.evaluate.maps import TraversabilityMap, headings_of, traversability_map
 from quadtrav.heightmap import Heightmap
+from quadtrav.maps.compute import traversability_map
+from quadtrav.maps.format import TraversabilityMap, headings_of
 from quadtrav.navigate.closed_loop import Guide, Limits, navigate_terrain
 from quadtrav.navigate.dwa_config import dwa_config
 from quadtrav.navigate.episodes import Episode
@@ -57,7 +58,7 @@ def test_guide_goes_around_a_blocked_band():
     coords = 0.25 * np.arange(33)
     gx, gy = np.meshgrid(coords, coords)
     free = np.where((np.abs(gx - 4.0) < 0.4) & (gy < 6.0), 0.0, 1.0)
-    trav = TraversabilityMap(np.broadcast_to(free, (4, 33, 33)), coords, coords,
+    trav = TraversabilityMap.grid(np.broadcast_to(free, (4, 33, 33)), coords, coords,
                              headings_of(4))
     guide = Guide(trav, (7.0, 2.0), 0.5, 1.5)
     x, y = guide.waypoint(1.0, 2.0)
@@ -101,7 +102,7 @@ def tiny_nav_project(root: Path) -> Path:
     heightmap = Heightmap(np.zeros((n, n)), RES, {"name": "test-000-flat", "seed": 2})
     heightmap.save(root / "data/terrains/test/test-000-flat.npz")
     coords = 0.5 * np.arange(13)
-    trav = TraversabilityMap(np.ones((4, 13, 13)), coords, coords, headings_of(4), "geometric")
+    trav = TraversabilityMap.grid(np.ones((4, 13, 13)), coords, coords, headings_of(4), "geometric")
     trav.save(root / "data/maps/geometric/test-000-flat.npz")
     identity = {"scores": [0.0, 1.0], "probabilities": [0.0, 1.0]}
     write_json(root / "data/calibration/calibration.json",
@@ -147,8 +148,7 @@ def test_stage_tunes_on_val_and_uses_the_choice_on_test(tmp_path: Path):
                 root / "data/maps/geometric/val-000-flat.npz")
     # the val map: P = 0.9 everywhere, so reject_below 0.99 blocks every move
     trav = TraversabilityMap.load(root / "data/maps/geometric/val-000-flat.npz")
-    TraversabilityMap(np.full_like(trav.prob, 0.9), trav.x, trav.y, trav.yaw,
-                      "geometric").save(root / "data/maps/geometric/val-000-flat.npz")
+    trav.with_prob(np.full_like(trav.prob, 0.9)).save(root / "data/maps/geometric/val-000-flat.npz")
     result = run_module("quadtrav.navigate", cwd=root)
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads((root / "reports/navigation.json").read_text())
@@ -193,7 +193,7 @@ def pit_map(x: float, y: float, radius: float) -> tuple[TraversabilityMap, np.nd
     coords = 0.25 * np.arange(33)
     gx, gy = np.meshgrid(coords, coords)
     free = np.where(np.hypot(gx - x, gy - y) < radius, 0.0, 1.0)
-    return TraversabilityMap(np.broadcast_to(free, (4, 33, 33)), coords, coords,
+    return TraversabilityMap.grid(np.broadcast_to(free, (4, 33, 33)), coords, coords,
                              headings_of(4)), coords
 
 

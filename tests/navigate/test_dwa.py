@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 
 from quadtrav.config import load_params, section
 from quadtrav.errors import QuadtravError
-from quadtrav.evaluate.maps import TraversabilityMap, headings_of
+from quadtrav.maps.format import TraversabilityMap, headings_of
 from quadtrav.navigate.closed_loop import Guide
 from quadtrav.navigate.dwa import (
     Plan,
@@ -52,7 +52,7 @@ def grid_map(blocked: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> Travers
     coords = RESOLUTION * np.arange(CELLS)
     gx, gy = np.meshgrid(coords, coords)
     free = np.where(blocked(gx, gy), 0.0, 1.0)
-    return TraversabilityMap(np.broadcast_to(free, (HEADINGS, CELLS, CELLS)), coords, coords,
+    return TraversabilityMap.grid(np.broadcast_to(free, (HEADINGS, CELLS, CELLS)), coords, coords,
                              headings_of(HEADINGS), "synthetic")
 
 
@@ -178,7 +178,7 @@ def test_map_lookup_equals_the_plain_gather():
     rng = np.random.default_rng(3)
     for headings, nx, ny in ((32, 41, 41), (12, 9, 5)):
         coords_x, coords_y = 0.3 + 0.2 * np.arange(nx), -1.0 + 0.25 * np.arange(ny)
-        trav_map = TraversabilityMap(rng.random((headings, ny, nx)), coords_x, coords_y,
+        trav_map = TraversabilityMap.grid(rng.random((headings, ny, nx)), coords_x, coords_y,
                                      headings_of(headings))
         x = rng.uniform(coords_x[0] - 1, coords_x[-1] + 1, 5000)
         y = rng.uniform(coords_y[0] - 1, coords_y[-1] + 1, 5000)
@@ -286,7 +286,7 @@ def test_a_nan_total_is_never_the_cheapest():
 
 def test_the_global_guide_blocks_cells_not_finite():
     coords = 0.25 * np.arange(33)
-    trav = TraversabilityMap(np.ones((4, 33, 33)), coords, coords, headings_of(4))
+    trav = TraversabilityMap.grid(np.ones((4, 33, 33)), coords, coords, headings_of(4))
     prob = trav.prob.copy()
     prob[:, :24, 16] = np.nan  # a band across x = 4, open above y = 6
     prob[0, 30, 5] = np.inf  # one faulty cell elsewhere (a negative step cost, unblocked)
@@ -390,7 +390,7 @@ def test_risk_term_avoids_one_bad_cell_the_mean_averages_away(cfg: DWAConfig):
     strip = grid_map(lambda x, y: (x > 5.9) & (x < 6.1) & (np.abs(y - 5.0) < 0.6))
     prob = strip.prob.copy()
     prob[prob == 0.0] = 0.55
-    trav = TraversabilityMap(prob, strip.x, strip.y, strip.yaw, "synthetic")
+    trav = TraversabilityMap.grid(prob, strip.x, strip.y, strip.yaw, "synthetic")
     state = (5.0, 5.0, 0.0, 0.3, 0.0)
     plain = plan(state, (9.5, 5.0), dataclasses.replace(cfg, risk_gain=0.0), trav)
     risky = plan(state, (9.5, 5.0), dataclasses.replace(cfg, risk_gain=3.0), trav)

@@ -205,7 +205,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     robot = robot_config(loaded, params)
     dataset = section(loaded, "dataset", DatasetConfig, where=params)
     evaluate = evaluate_config(loaded, params)
-    from quadtrav.evaluate.map_stage import classifier_files, load_classifier
+    from quadtrav.evaluate.classifiers import classifier_files, load_classifier
 
     files = classifier_files(list(evaluate.models), models_dir, eval_dir)
     classifiers = {name: load_classifier(name, path, dataset.patch)

@@ -39,8 +39,8 @@ from quadtrav.evaluate.calibration import (
     fit,
     reliability,
 )
+from quadtrav.evaluate.classifiers import classifier_files, load_classifier
 from quadtrav.evaluate.config import evaluate_config
-from quadtrav.evaluate.map_stage import classifier_files, load_classifier
 from quadtrav.evaluate.stage import DATA_DIR, EVAL_DIR, MODELS_DIR, load_set
 from quadtrav.fingerprint import file_sha256
 

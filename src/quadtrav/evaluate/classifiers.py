@@ -8,6 +8,8 @@ probability that the robot can cross it (float32 in [0, 1]).
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -15,6 +17,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import torch
 
+from quadtrav.dataset.config import PatchConfig
+from quadtrav.errors import QuadtravError
 from quadtrav.train.checkpoint import load_checkpoint, read_checkpoint
 from quadtrav.train.model import TraversabilityCNN, traversable_probability
 
@@ -77,3 +81,33 @@ class CNNClassifier:
                 logits = self.net(torch.from_numpy(block))
                 out[start:start + len(block)] = traversable_probability(logits).numpy()
         return out
+
+
+def classifier_files(names: list[str], models_dir: Path, eval_dir: Path) -> dict[str, Path]:
+    """The file each classifier is loaded from (what its maps depend on)."""
+    from quadtrav.evaluate.stage import GEOMETRIC
+
+    files = {GEOMETRIC: eval_dir / "geometric.json",
+             **{name: models_dir / name / "best.ckpt" for name in names}}
+    for name, path in files.items():
+        if not path.is_file():
+            stage = "evaluate" if name == GEOMETRIC else f"train@{name}"
+            raise QuadtravError(path, f"missing (run `dvc repro {stage}`)")
+    return files
+
+
+def load_classifier(name: str, path: Path, patch: PatchConfig) -> Any:
+    """The geometric baseline or a trained model, checked against the patch geometry."""
+    from quadtrav.evaluate.stage import GEOMETRIC, load_cnn
+
+    if name != GEOMETRIC:
+        return load_cnn(path, name, patch.size)
+    from quadtrav.evaluate.geometric import GeometricClassifier
+
+    classifier = GeometricClassifier.from_dict(json.loads(path.read_text()))
+    spacing = patch.side_m / patch.size
+    if not math.isclose(classifier.spacing_m, spacing, rel_tol=1e-6):
+        raise QuadtravError(path, f"fitted on patches of {classifier.spacing_m:g} m spacing, "
+                                  f"the patch geometry has {spacing:g} m (dataset.patch); "
+                                  "run `dvc repro evaluate`")
+    return classifier

@@ -28,8 +28,8 @@ class BootstrapConfig:
 class MapsConfig:
     headings: int
     stride: int
-    """Map every stride-th heightmap sample in x and y."""
-    chunk: int
+    """Keep every stride-th point of each heading's lattice, along and across the heading
+    (1: every point, at the patch's sample spacing; :mod:`quadtrav.maps.compute`)."""
 
 
 @dataclass
@@ -68,7 +68,7 @@ def evaluate_config(cfg: DictConfig, where: str | Path = "params.yaml") -> Evalu
     if evaluate.bootstrap.resamples < 1 or not 0.0 < evaluate.bootstrap.level < 1.0:
         raise QuadtravError(f"{where}: evaluate.bootstrap",
                             "needs resamples >= 1 and 0 < level < 1")
-    for name in ("headings", "stride", "chunk"):
+    for name in ("headings", "stride"):
         if getattr(evaluate.maps, name) < 1:
             raise QuadtravError(f"{where}: evaluate.maps.{name}", "must be at least 1")
     return evaluate

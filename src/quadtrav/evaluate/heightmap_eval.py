@@ -73,8 +73,8 @@ from quadtrav.dataset.records import PatchSet
 from quadtrav.dataset.repeats import patch_labels
 from quadtrav.dataset.stage import METRICS_FILE as DATASET_REPORT
 from quadtrav.errors import QuadtravError
+from quadtrav.evaluate.classifiers import classifier_files, load_classifier
 from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
-from quadtrav.evaluate.map_stage import classifier_files, load_classifier
 from quadtrav.evaluate.metrics import bootstrap_intervals, confusion
 from quadtrav.evaluate.stage import EVAL_DIR, HEADLINE, MODELS_DIR, _round, evaluate
 from quadtrav.heightmap import Heightmap
@@ -321,9 +321,9 @@ def evaluate_terrain(terrain: Terrain, classifiers: list[Any], setup: Setup,
                      calib: dict[str, Any], out_dir: Path, progress: bool) -> dict[str, Any]:
     """Every step for one terrain; writes its folder and returns its ``metrics.json``."""
     from quadtrav.evaluate.figures import confusion_figure
-    from quadtrav.evaluate.map_figure import map_figure, truth_from_dataset
-    from quadtrav.evaluate.maps import traversability_map
     from quadtrav.figures import save_png
+    from quadtrav.maps.compute import traversability_map
+    from quadtrav.maps.figure import map_figure, truth_from_dataset
 
     folder = out_dir / terrain.name
     rollouts = rollouts_of(terrain, setup, folder / "rollouts.npz", progress)
@@ -345,7 +345,7 @@ def evaluate_terrain(terrain: Terrain, classifiers: list[Any], setup: Setup,
                                           f"{percent(row['fpr'])}"),
                  folder / f"{classifier.name}_confusion.png")
         tmap = traversability_map(terrain.heightmap, classifier, setup.dataset.patch,
-                                  cfg.maps.headings, cfg.maps.stride, chunk=cfg.maps.chunk,
+                                  cfg.maps.headings, cfg.maps.stride,
                                   progress=progress)
         tmap.meta.update({"terrain": terrain.name, "heightmap_file": str(terrain.file)})
         tmap.save(folder / "maps" / f"{classifier.name}.npz")

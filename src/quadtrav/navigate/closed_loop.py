@@ -3,7 +3,7 @@
 :func:`navigate_terrain` runs several episodes on one terrain at once, one robot each in
 one :class:`quadtrav.robot.RobotBatch` (robots do not interact, so an episode's outcome
 does not depend on the others in the batch), each with its own cost source (``None``: the
-goal alone, or a :class:`quadtrav.evaluate.maps.TraversabilityMap`). Every planning period
+goal alone, or a :class:`quadtrav.maps.format.TraversabilityMap`). Every planning period
 ``dwa.dt`` (10 Hz) each robot still running is planned for from its *measured* base pose
 (x, y, yaw), with the dynamic window reached from its *last command* (v, w): the trot's
 measured yaw rate swings by more than the window's half-width within every stride, so a
@@ -49,8 +49,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from quadtrav.evaluate.maps import TraversabilityMap
 from quadtrav.heightmap import Heightmap
+from quadtrav.maps.format import TraversabilityMap
 from quadtrav.navigate.dwa import CostSource, plan
 from quadtrav.navigate.dwa_config import DWAConfig
 from quadtrav.navigate.episodes import DistanceToGo, Episode, Occupancy
@@ -87,7 +87,10 @@ class Guide:
 
     def __init__(self, trav: TraversabilityMap, goal: tuple[float, float], reject_below: float,
                  lookahead_m: float, bounds: tuple[float, float, float, float] | None = None):
-        """``bounds`` (x_lo, x_hi, y_lo, y_hi), metres: cells outside are blocked too."""
+        """``bounds`` (x_lo, x_hi, y_lo, y_hi), metres: cells outside are blocked too. The
+        graph's cells are the map's grid (:meth:`TraversabilityMap.to_grid`: a lattice map
+        resampled on cells of its own spacing)."""
+        trav = trav.to_grid()
         self.goal = (float(goal[0]), float(goal[1]))
         self.x, self.y = trav.x, trav.y
         self.lookahead_m = lookahead_m

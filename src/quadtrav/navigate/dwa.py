@@ -38,7 +38,7 @@ One planning step (:func:`plan`):
    ``goal_tolerance`` of the goal it brakes to (0, 0).
 
 The traversability comes from any :class:`CostSource`, e.g. a
-:class:`quadtrav.evaluate.maps.TraversabilityMap`, whose ``lookup`` is built for the
+:class:`quadtrav.maps.format.TraversabilityMap`, whose ``lookup`` is built for the
 planner's many poses (a step of 400 samples x 30 poses takes well under 2 ms on 2 CPU
 cores).
 """
@@ -68,7 +68,7 @@ TERMS = ("heading", "progress", "speed", "traversability", "risk")
 
 class CostSource(Protocol):
     """What the planner asks about the terrain, e.g. a
-    :class:`quadtrav.evaluate.maps.TraversabilityMap`."""
+    :class:`quadtrav.maps.format.TraversabilityMap`."""
 
     def lookup(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """P(traversable) in [0, 1] at poses (arrays of one shape; m, m, rad); a value that

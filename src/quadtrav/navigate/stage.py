@@ -49,8 +49,8 @@ from quadtrav.atomic import write_csv, write_json, write_text
 from quadtrav.config import flatten, load_params, run_stage, section
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.calibration import CALIBRATION_FILE, Calibration, load_calibrations
-from quadtrav.evaluate.maps import TraversabilityMap
 from quadtrav.heightmap import SUFFIX, Heightmap
+from quadtrav.maps.format import TraversabilityMap
 from quadtrav.navigate.closed_loop import OUTCOMES, Limits, navigate_terrain
 from quadtrav.navigate.config import NONE, NavigateConfig, navigate_config
 from quadtrav.navigate.dwa_config import DWAConfig, dwa_config
@@ -95,8 +95,7 @@ def map_files(sources: list[str], heightmap_files: list[Path],
 
 def calibrated(trav: TraversabilityMap, calibration: Calibration) -> TraversabilityMap:
     """The map with its P replaced by the calibrated P."""
-    return TraversabilityMap(calibration.apply(trav.prob), trav.x, trav.y, trav.yaw,
-                             trav.classifier, {**trav.meta, "calibrated": True})
+    return trav.with_prob(calibration.apply(trav.prob), calibrated=True)
 
 
 def _terrain(job: tuple) -> dict[str, Any]:
@@ -120,6 +119,7 @@ def _terrain(job: tuple) -> dict[str, Any]:
                                 [loaded[s] for s, *_ in runs], end_cfg, LOOKAHEAD_M,
                                 grid=grid)
     records = []
+    grids = {s: m.to_grid() for s, m in loaded.items() if m is not None}  # for the figures
     for (source, index, episode), out in zip(runs, outcomes, strict=True):
         guide = out.guide
         record = {"source": source, "terrain": heightmap_file.stem, "episode": index,
@@ -133,9 +133,9 @@ def _terrain(job: tuple) -> dict[str, Any]:
         record["spl"] = round(spl(record), 4)
         records.append(record)
     return {"terrain": heightmap_file.stem, "file": str(heightmap_file), "episodes": records,
-            "maps": {s: m.prob.mean(axis=0) for s, m in loaded.items() if m is not None},
-            "extent": {s: (float(m.x[0]), float(m.x[-1]), float(m.y[0]), float(m.y[-1]))
-                       for s, m in loaded.items() if m is not None}}
+            "maps": {s: g.prob.mean(axis=0) for s, g in grids.items()},
+            "extent": {s: (float(g.x[0]), float(g.x[-1]), float(g.y[0]), float(g.y[-1]))
+                       for s, g in grids.items()}}
 
 
 def section_of(schema: type, values: dict) -> Any:

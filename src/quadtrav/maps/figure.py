@@ -21,9 +21,9 @@ from quadtrav.dataset.config import LabelConfig
 from quadtrav.dataset.labels import label_samples
 from quadtrav.dataset.records import PatchSet
 from quadtrav.errors import QuadtravError
-from quadtrav.evaluate.maps import TraversabilityMap
 from quadtrav.figures import plt
 from quadtrav.heightmap import Heightmap
+from quadtrav.maps.format import TraversabilityMap
 from quadtrav.rollouts.records import TerrainRollouts
 
 PANEL_IN = 4.2
@@ -95,13 +95,16 @@ def map_figure(heightmap: Heightmap, maps: Sequence[TraversabilityMap],
     fig.colorbar(image, ax=ax, shrink=0.8, label="height (m)")
 
     for ax, tmap in zip(axes[1:], maps, strict=True):
+        grid = tmap.to_grid()  # a lattice map resampled on cells of its own spacing
         ax.imshow(shade, origin="lower", extent=terrain_extent, cmap="gray", vmin=0.0,
                   vmax=1.0, interpolation="nearest")
-        overlay = ax.imshow(tmap.minimum(), origin="lower", extent=_extent(tmap.x, tmap.y),
+        minimum = grid.minimum()
+        overlay = ax.imshow(minimum, origin="lower", extent=_extent(grid.x, grid.y),
                             cmap="RdYlGn", vmin=0.0, vmax=1.0, alpha=0.8,
                             interpolation="nearest")
         ax.set_title(f"{tmap.classifier}: P(traversable), worst of {tmap.headings} headings\n"
-                     f"{100 * tmap.traversable_share():.0f}% of cells traversable", fontsize=9)
+                     f"{100 * (minimum >= 0.5).mean():.0f}% of the region traversable",
+                     fontsize=9)
         fig.colorbar(overlay, ax=ax, shrink=0.8, label="P(traversable)")
         if truth is not None and len(truth.x):
             _draw_truth(ax, truth)

@@ -2,15 +2,15 @@
 set and of the set whose navigation episodes choose the planner's settings
 (``navigate.tune.set``, val by default).
 
-    python -m quadtrav.evaluate.map_stage [--params params.yaml] [key=value ...]
+    python -m quadtrav.maps [--params params.yaml] [key=value ...]
 
 For each heightmap of ``data/terrains/<set>/`` and each classifier (the
 geometric baseline as the ``evaluate`` stage fitted it, ``data/evaluation/geometric.json``,
 and every model of ``evaluate.models``), P(traversable) at every ``evaluate.maps.stride``-th
-cell and ``evaluate.maps.headings`` headings (:func:`quadtrav.evaluate.maps.
-traversability_maps`: the patches cut once per terrain,
-batched, for every classifier). Writes ``data/maps/<classifier>/<terrain>.npz`` (what the
-``navigate`` stage plans on) and ``reports/maps/<terrain>.png``: the terrain beside each
+point of each of ``evaluate.maps.headings`` headings' lattices
+(:func:`quadtrav.maps.compute.traversability_maps`: each heading resampled once per
+terrain for every classifier, one dense pass per zero-sum CNN). Writes
+``data/maps/<classifier>/<terrain>.npz`` (what the ``navigate`` stage plans on) and ``reports/maps/<terrain>.png``: the terrain beside each
 classifier's minimum over headings, with the set's labeled rollout samples on top.
 
 Each map records a fingerprint of what it was computed from (the heightmap's and the
@@ -21,8 +21,6 @@ kept, so an interrupted stage (``data/maps`` persists) resumes where it stopped.
 
 from __future__ import annotations
 
-import json
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -33,20 +31,20 @@ from quadtrav import tracking
 from quadtrav.config import as_dict, flatten, load_params, run_stage, section
 from quadtrav.dataset.config import DatasetConfig, PatchConfig
 from quadtrav.errors import QuadtravError
+from quadtrav.evaluate.classifiers import classifier_files, load_classifier
 from quadtrav.evaluate.config import MapsConfig, evaluate_config
-from quadtrav.evaluate.maps import TraversabilityMap, traversability_maps
 from quadtrav.evaluate.stage import (
     DATA_DIR,
     EVAL_DIR,
-    GEOMETRIC,
     MODELS_DIR,
-    load_cnn,
     load_set,
 )
 from quadtrav.fingerprint import code_sha256, file_sha256, fingerprint
 from quadtrav.heightmap import SUFFIX, Heightmap
+from quadtrav.maps.compute import traversability_maps
+from quadtrav.maps.format import TraversabilityMap
 
-STAGE_MODULE = "quadtrav.evaluate.map_stage"
+STAGE_MODULE = "quadtrav.maps.stage"
 """The stage's command: every module it imports is in each map's fingerprint."""
 TERRAINS_DIR = Path("data/terrains")
 MAPS_DIR = Path("data/maps")
@@ -63,32 +61,6 @@ def mapped_sets(loaded: Any, test_set: str, where: Path | str) -> list[str]:
     if not isinstance(tune, str) or not tune:
         raise QuadtravError(f"{where}: navigate.tune.set", f"must be a set name, got {tune!r}")
     return [test_set] if tune == test_set else [test_set, tune]
-
-
-def classifier_files(names: list[str], models_dir: Path, eval_dir: Path) -> dict[str, Path]:
-    """The file each classifier is loaded from (what its maps depend on)."""
-    files = {GEOMETRIC: eval_dir / "geometric.json",
-             **{name: models_dir / name / "best.ckpt" for name in names}}
-    for name, path in files.items():
-        if not path.is_file():
-            stage = "evaluate" if name == GEOMETRIC else f"train@{name}"
-            raise QuadtravError(path, f"missing (run `dvc repro {stage}`)")
-    return files
-
-
-def load_classifier(name: str, path: Path, patch: PatchConfig) -> Any:
-    """The geometric baseline or a trained model, checked against the patch geometry."""
-    if name != GEOMETRIC:
-        return load_cnn(path, name, patch.size)
-    from quadtrav.evaluate.geometric import GeometricClassifier
-
-    classifier = GeometricClassifier.from_dict(json.loads(path.read_text()))
-    spacing = patch.side_m / patch.size
-    if not math.isclose(classifier.spacing_m, spacing, rel_tol=1e-6):
-        raise QuadtravError(path, f"fitted on patches of {classifier.spacing_m:g} m spacing, "
-                                  f"the patch geometry has {spacing:g} m (dataset.patch); "
-                                  "run `dvc repro evaluate`")
-    return classifier
 
 
 def map_fingerprint(heightmap_file: Path, classifier_file: Path, patch: PatchConfig,
@@ -144,8 +116,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     files = classifier_files(cfg.models, models_dir, eval_dir)
     labeled = {name: load_set(data_dir / f"{name}.npz") for name in sets}
 
-    from quadtrav.evaluate.map_figure import map_figure, truth_from_dataset
     from quadtrav.figures import save_png
+    from quadtrav.maps.figure import map_figure, truth_from_dataset
 
     code_sha = code_sha256(STAGE_MODULE)
     loaded_classifiers: dict[str, Any] = {}
@@ -169,8 +141,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                 loaded_classifiers[name] = load_classifier(name, files[name], patch)
         if missing:  # one pass over the terrain's patches for every classifier it lacks
             made = traversability_maps(heightmap, [loaded_classifiers[n] for n in missing],
-                                       patch, cfg.maps.headings, cfg.maps.stride,
-                                       chunk=cfg.maps.chunk)
+                                       patch, cfg.maps.headings, cfg.maps.stride)
             for (name, wanted), tmap in zip(missing.items(), made, strict=True):
                 tmap.meta.update({"fingerprint": wanted, "terrain": heightmap_file.stem})
                 tmap.save(maps_dir / name / heightmap_file.name)
@@ -203,7 +174,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
 
 
 def main(argv: list[str] | None = None) -> None:
-    run_stage("python -m quadtrav.evaluate.map_stage", __doc__, "evaluate.maps.stride=10", run,
+    run_stage("python -m quadtrav.maps", __doc__, "evaluate.maps.stride=10", run,
               argv)
 
 

@@ -1,0 +1,3 @@
+from quadtrav.maps.stage import main
+
+main()
