@@ -10,8 +10,9 @@ and every model of ``evaluate.models``), P(traversable) at every ``evaluate.maps
 point of each of ``evaluate.maps.headings`` headings' lattices
 (:func:`quadtrav.maps.compute.traversability_maps`: each heading resampled once per
 terrain for every classifier, one dense pass per zero-sum CNN). Writes
-``data/maps/<classifier>/<terrain>.npz`` (what the ``navigate`` stage plans on) and ``reports/maps/<terrain>.png``: the terrain beside each
-classifier's minimum over headings, with the set's labeled rollout samples on top.
+``data/maps/<classifier>/<terrain>.npz`` (what the ``navigate`` stage plans on) and
+``reports/maps/<terrain>.png``: the terrain beside each classifier's minimum over headings,
+with the set's labeled rollout samples on top.
 
 Each map records a fingerprint of what it was computed from (the heightmap's and the
 classifier file's bytes, patch geometry, map settings, every module this command imports);
