@@ -31,7 +31,7 @@ from quadtrav.evaluate.classifiers import Classifier, CNNClassifier
 from quadtrav.heightmap import Heightmap
 from quadtrav.maps.dense import TILE, dense_network, dense_probability, supports_dense
 from quadtrav.maps.format import TraversabilityMap, headings_of
-from quadtrav.maps.lattice import HeadingLattice, Region, heading_lattice
+from quadtrav.maps.lattice import HeadingLattice, Region, heading_lattice, rotation, to_world
 
 METHODS = ("auto", "patches")
 """``auto``: the dense pass for every CNN that supports it, lattice windows for the rest;
@@ -97,10 +97,9 @@ def traversability_maps(heightmap: Heightmap, classifiers: Sequence[Classifier],
                 prob.append(out)
                 bar.update()
     spacing = lattices[0].spacing
-    origin = np.array([_world(lat, 0, 0) for lat in lattices])
-    axes = np.array([[[stride * spacing * np.cos(lat.yaw), stride * spacing * np.sin(lat.yaw)],
-                      [-stride * spacing * np.sin(lat.yaw), stride * spacing * np.cos(lat.yaw)]]
-                     for lat in lattices])
+    origin = np.array([to_world(lat.i0, lat.j0, lat.yaw, spacing) for lat in lattices])
+    # rows: a kept column's step along the heading, a kept row's step to its left
+    axes = np.array([stride * spacing * rotation(lat.yaw).T for lat in lattices])
     shape = tuple(max(p.shape[i] for p in probs[0]) for i in (0, 1))
     meta = {"heightmap": heightmap.name, "resolution": heightmap.resolution, "stride": stride,
             "margin_m": margin_m, "headings": headings, "patch": asdict(patch_cfg),
@@ -141,11 +140,6 @@ def _classify(classifier: Classifier, lattice: HeadingLattice, kept: np.ndarray,
             patches = lattice.patches(rows[part], cols[part])
         out[part] = classifier.predict(patches)
     return out
-
-
-def _world(lattice: HeadingLattice, row: int, col: int) -> tuple[float, float]:
-    x, y = lattice.positions()
-    return float(x[row, col]), float(y[row, col])
 
 
 def _padded(prob: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
