@@ -1,7 +1,9 @@
+import os
 from pathlib import Path
 
 from quadtrav import tracking
 from quadtrav.paths import project_root, workspace_root
+from tests.conftest import ROOT
 
 
 def test_default_store_is_absolute_sqlite_in_workspace(tmp_path: Path, monkeypatch):
@@ -114,3 +116,24 @@ def test_logging_to_a_finished_run_later_keeps_its_duration(isolated_mlflow, tmp
 def test_a_missing_run_file_resumes_nothing(isolated_mlflow, tmp_path: Path):
     with tracking.resume_run(tmp_path / "run.json") as resumed:
         assert resumed is None
+
+
+def test_a_stage_pointed_at_no_server_fails_fast_before_its_work(tmp_path):
+    """Nothing listens on the port: one error line naming the URI, exit 2, no output."""
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as probe:  # a free port, closed again: nothing listens there
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    uri = f"http://127.0.0.1:{port}"
+    env = {**os.environ, "MLFLOW_TRACKING_URI": uri}
+    result = subprocess.run([sys.executable, "-m", "quadtrav.terrain", "--params",
+                             str(ROOT / "params.yaml")], cwd=tmp_path, env=env,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: MLFLOW_TRACKING_URI={uri}: ")
+    assert "no MLflow tracking server answers" in lines[0] and "unset" in lines[0]
+    assert not (tmp_path / "data").exists()  # it stopped before the work

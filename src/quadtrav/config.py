@@ -174,4 +174,18 @@ def run_stage(prog: str, doc: str | None, example: str,
     """Parse a stage's command line (:func:`stage_parser`) and run ``run(params,
     overrides)``, bad input reported as one line (:func:`quadtrav.errors.run_main`)."""
     args = stage_parser(prog, doc, example).parse_args(argv)
-    run_main(lambda: run(args.params, args.overrides))
+    run_stage_work(lambda: run(args.params, args.overrides))
+
+
+def run_stage_work(work: Callable[[], object]) -> None:
+    """Run a stage's work as :func:`quadtrav.errors.run_main` does, once the tracking store
+    answers (:func:`quadtrav.tracking.check_reachable`): an unreachable server is one error
+    line and exit 2 within seconds, before the work, not a traceback after it."""
+
+    def checked() -> object:
+        from quadtrav.tracking import check_reachable
+
+        check_reachable()
+        return work()
+
+    run_main(checked)

@@ -12,10 +12,13 @@ from __future__ import annotations
 import contextlib
 import os
 import subprocess
+import urllib.error
+import urllib.request
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+from quadtrav.errors import QuadtravError
 from quadtrav.paths import project_root, workspace_root
 
 ENV_URI = "MLFLOW_TRACKING_URI"
@@ -29,6 +32,35 @@ def tracking_uri() -> str:
     if uri:
         return uri
     return f"sqlite:///{(workspace_root() / STORE_FILE).resolve()}"
+
+
+REACH_TIMEOUT_S = 3.0
+"""How long a stage waits for a tracking server's answer before it gives up, at its start."""
+
+
+def check_reachable(uri: str | None = None, timeout_s: float = REACH_TIMEOUT_S) -> None:
+    """Raise one :class:`QuadtravError` naming the URI unless the tracking store answers.
+
+    A local store (``sqlite:``, a file path) is opened, or created, on first use; a server
+    (``http``, ``https``) must answer its ``/health`` endpoint within ``timeout_s``. Every
+    stage calls this before its work: MLflow's own client retries an unreachable server for
+    minutes and then fails, after the work, which would throw the work away in DVC's eyes.
+    """
+    uri = uri or tracking_uri()
+    if not uri.startswith(("http://", "https://")):
+        return
+    try:
+        with urllib.request.urlopen(f"{uri.rstrip('/')}/health", timeout=timeout_s):
+            return
+    except urllib.error.HTTPError as error:  # it answered: a server is there
+        if error.code < 500:
+            return
+        reason = f"HTTP {error.code}"
+    except (OSError, ValueError) as error:
+        reason = str(getattr(error, "reason", error))
+    raise QuadtravError(f"{ENV_URI}={uri}", f"no MLflow tracking server answers ({reason}); "
+                        f"start it (mlflow server --backend-store-uri ...), or unset {ENV_URI} "
+                        "to log to this workspace's local store")
 
 
 def git_commit(root: Path | None = None) -> str:

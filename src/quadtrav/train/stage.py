@@ -42,8 +42,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from quadtrav import tracking
 from quadtrav.atomic import write_csv, write_json
-from quadtrav.config import as_dict, flatten, load_config, stage_parser
-from quadtrav.errors import QuadtravError, run_main
+from quadtrav.config import as_dict, flatten, load_config, run_stage_work, stage_parser
+from quadtrav.errors import QuadtravError
 from quadtrav.fingerprint import file_sha256
 from quadtrav.train.config import ModelConfig, TrainConfig, model_config, train_config
 
@@ -235,7 +235,7 @@ def main(argv: list[str] | None = None) -> None:
                           "optimizer@models.improved.optimizer=sgd")
     parser.add_argument("--model", required=True, help="a key of models: in params.yaml")
     args = parser.parse_args(argv)
-    run_main(lambda: run(args.model, args.params, args.overrides))
+    run_stage_work(lambda: run(args.model, args.params, args.overrides))
 
 
 if __name__ == "__main__":  # the train stage's dvc.yaml command: only this module's closure
