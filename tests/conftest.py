@@ -59,14 +59,16 @@ def run_dvc(repo: Path, *args: str) -> str:
 
 
 def run_module(module: str, *args: str, cwd: Path | None = None,
-               package: Path | None = None) -> subprocess.CompletedProcess:
+               package: Path | None = None,
+               env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     """Run ``python -m module args`` with this interpreter; capture text output. With
     ``package`` (a copy of ``src/quadtrav``, see :func:`edited_package`), that copy is the
-    code that runs."""
-    env = None
-    if package is not None:
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join(
-            filter(None, (str(package.parent), os.environ.get("PYTHONPATH"))))}
+    code that runs; ``env`` adds environment variables."""
+    if package is not None or env:
+        env = {**os.environ, **(env or {})}
+        if package is not None:
+            env["PYTHONPATH"] = os.pathsep.join(
+                filter(None, (str(package.parent), os.environ.get("PYTHONPATH"))))
     return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd or ROOT,
                           capture_output=True, text=True, env=env)
 

@@ -175,3 +175,45 @@ def test_an_unrunnable_robot_value_is_named_before_any_simulation(tiny_project: 
 def test_repeats_beyond_the_trial_limit_are_named(tiny_project: Path):
     result = run_module("quadtrav.rollouts", "rollouts.repeats=0", cwd=tiny_project)
     assert_one_line_error(result, "params.yaml: rollouts.repeats", "between 1 and")
+
+
+def test_sigterm_stops_the_workers_keeps_complete_files_and_says_so(tiny_project: Path):
+    process = subprocess.Popen([sys.executable, "-m", "quadtrav.rollouts"], cwd=tiny_project,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    out = tiny_project / "data/rollouts"
+    while time.monotonic() < deadline and len(list(out.glob("*.npz"))) < 2:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGTERM)  # to the stage alone, as a scheduler or kill would
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 128 + signal.SIGTERM
+    done = len(list(out.glob("*.npz")))
+    assert 2 <= done < 8, f"the signal came too late to test stopping ({done} of 8 done)"
+    last = stderr.strip().splitlines()[-1]
+    assert last == (f"rollouts: stopped by SIGTERM on 1 local process(es): {done} of 8 "
+                    f"terrains done and kept in data/rollouts/; `dvc repro` resumes the rest")
+    assert "Traceback" not in stderr and "leaked semaphore" not in stderr
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no partial files
+    for path in out.glob("*.npz"):
+        TerrainRollouts.load(path)  # every file kept is complete
+    resumed = stage(tiny_project)
+    assert resumed.returncode == 0 and f"{done} already done" in resumed.stdout
+
+
+def test_a_dask_cluster_writes_the_same_bytes_as_the_local_pool(tiny_project: Path,
+                                                                 tmp_path: Path):
+    import shutil
+
+    from distributed import LocalCluster
+
+    local = tmp_path / "local"
+    shutil.copytree(tiny_project, local)
+    assert run_module("quadtrav.rollouts", "rollouts.workers=1", cwd=local).returncode == 0
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        result = run_module("quadtrav.rollouts", cwd=tiny_project,
+                            env={"DASK_SCHEDULER_ADDRESS": cluster.scheduler_address})
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert f"to walk on {cluster.scheduler_address}" in result.stdout
+    assert rollout_bytes(tiny_project) == rollout_bytes(local)
+    assert len(rollout_bytes(local)) == 8

@@ -21,10 +21,11 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import sys
 import time
 from collections import Counter
 from collections.abc import Iterable
-from concurrent.futures import as_completed
 from dataclasses import asdict
 from pathlib import Path
 
@@ -38,7 +39,7 @@ from quadtrav.figures import save_png
 from quadtrav.fingerprint import code_sha256, file_sha256, fingerprint
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.npz import load_npz
-from quadtrav.parallel import worker_pool
+from quadtrav.parallel import Interrupted, run_jobs, scheduler_address
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.figure import end_reasons_figure, trajectories_figure
@@ -205,25 +206,32 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         partial.unlink()
     todo = [name for name in files if not is_done(out_dir / f"{name}{SUFFIX}", digests[name])]
     workers = cfg.workers or available_cores()
+    scheduler = scheduler_address()
+    where = scheduler or f"{min(workers, max(len(todo), 1))} local process(es)"
     print(f"rollouts: {len(files)} terrains, {len(files) - len(todo)} already done, "
-          f"{len(todo)} to walk on {min(workers, max(len(todo), 1))} process(es)")
+          f"{len(todo)} to walk on {where}")
 
     wall: dict[str, float] = {}
     started = time.perf_counter()
     if todo:
-        jobs = [(name, files[name], out_dir / f"{name}{SUFFIX}", robot.to_dict(), asdict(cfg),
-                 digests[name]) for name in todo]
+        # absolute paths: a cluster's workers run elsewhere (on a filesystem they share)
+        jobs = [(name, files[name].resolve(), (out_dir / f"{name}{SUFFIX}").resolve(),
+                 robot.to_dict(), asdict(cfg), digests[name]) for name in todo]
         simulated = 0.0
-        with worker_pool(workers) as pool, \
-                tqdm(total=len(jobs), unit="terrain", desc="rollouts") as bar:
-            futures = [pool.submit(_walk, job) for job in jobs]
-            for future in as_completed(futures):
-                name, meta, seconds = future.result()
-                wall[name] = seconds
-                simulated += meta["simulated_s"]
-                speed = simulated / (time.perf_counter() - started)
-                bar.set_postfix_str(f"{simulated:.0f} sim-s, {speed:.1f} sim-s per wall-s")
-                bar.update()
+        try:
+            with tqdm(total=len(jobs), unit="terrain", desc="rollouts") as bar:
+                for name, meta, seconds in run_jobs(_walk, jobs, workers, scheduler):
+                    wall[name] = seconds
+                    simulated += meta["simulated_s"]
+                    speed = simulated / (time.perf_counter() - started)
+                    bar.set_postfix_str(f"{simulated:.0f} sim-s, {speed:.1f} sim-s per wall-s")
+                    bar.update()
+        except Interrupted as stop:
+            kept = len(files) - len(todo) + stop.done
+            print(f"rollouts: stopped by {signal.Signals(stop.signum).name} on {where}: "
+                  f"{kept} of {len(files)} terrains done and kept in {out_dir}/; "
+                  "`dvc repro` resumes the rest", file=sys.stderr)
+            raise SystemExit(128 + stop.signum) from None
     elapsed = time.perf_counter() - started
 
     summary = summarise(members, out_dir, wall, elapsed)
