@@ -165,6 +165,7 @@ stages:
       - src/quadtrav/figures.py
       - src/quadtrav/fingerprint.py
       - src/quadtrav/npz.py
+      - src/quadtrav/parallel.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
       - src/quadtrav/ablation/__init__.py
@@ -222,6 +223,7 @@ stages:
         - src/quadtrav/errors.py
         - src/quadtrav/fingerprint.py
         - src/quadtrav/npz.py
+        - src/quadtrav/parallel.py
         - src/quadtrav/paths.py
         - src/quadtrav/tracking.py
         - src/quadtrav/ablation
@@ -266,6 +268,7 @@ stages:
       - src/quadtrav/figures.py
       - src/quadtrav/fingerprint.py
       - src/quadtrav/npz.py
+      - src/quadtrav/parallel.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
       - src/quadtrav/ablation/__init__.py
@@ -420,6 +423,7 @@ stages:
       - src/quadtrav/fingerprint.py
       - src/quadtrav/heightmap.py
       - src/quadtrav/npz.py
+      - src/quadtrav/parallel.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
       - src/quadtrav/dataset/__init__.py

@@ -104,3 +104,27 @@ def test_unknown_cells_models_and_optimizers_are_named(project, monkeypatch):  #
     with pytest.raises(QuadtravError, match=r"ablation\.cells\.baseline-train12-adam\."
                                             r"optimizer: no such optimizer 'rmsprop'"):
         run(CELL, overrides=[*GRID, f"ablation.cells.{CELL}.optimizer=rmsprop"])
+
+
+def test_seeds_on_a_dask_cluster_train_as_they_do_here(project, monkeypatch,  # noqa: F811
+                                                       tmp_path, isolated_mlflow):
+    import dask.config
+    from distributed import LocalCluster
+
+    monkeypatch.chdir(project)
+    cell = CELL
+    here = run(cell, overrides=GRID, out_dir=tmp_path / "here", reports_dir=tmp_path / "r1")
+    earlier = len(cell_runs(isolated_mlflow, cell))  # the session's store is shared
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, \
+            dask.config.set({"scheduler-address": cluster.scheduler_address}):
+        there = run(cell, overrides=GRID, out_dir=tmp_path / "there",
+                    reports_dir=tmp_path / "r2")
+    for seed in ("s0", "s1"):  # the same training: a worker runs one thread, so within float
+        assert there["per_seed"][seed]["best_epoch"] == here["per_seed"][seed]["best_epoch"]
+        assert there["per_seed"][seed]["best_val_acc"] == pytest.approx(
+            here["per_seed"][seed]["best_val_acc"], abs=0.02)
+        info = read_checkpoint(tmp_path / "there" / cell / seed / "best.ckpt")["info"]
+        assert info["seed"] == int(seed[1:]) and info["train_set"] == "train12"
+    # the workers logged to this process's store: two more runs of the cell
+    assert len(cell_runs(isolated_mlflow, cell)) == earlier + 2

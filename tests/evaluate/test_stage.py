@@ -339,6 +339,24 @@ def test_maps_are_kept_until_a_setting_changes(mapped, project, monkeypatch, tmp
     assert map_files() == before
 
 
+def test_maps_on_a_dask_cluster_equal_the_maps_made_here(mapped, project, tmp_path):
+    import dask.config
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, \
+            dask.config.set({"scheduler-address": cluster.scheduler_address}):
+        shares = map_stage.run(maps_dir=tmp_path / "maps", figures_dir=tmp_path / "figures")
+    assert shares == map_stage.run()  # here: every map kept
+    for path in map_files():
+        here = TraversabilityMap.load(path)
+        there = TraversabilityMap.load(tmp_path / "maps" / path.relative_to("data/maps"))
+        np.testing.assert_allclose(there.prob, here.prob, rtol=0, atol=1e-6)
+        assert there.meta == here.meta
+    assert sorted(p.name for p in (tmp_path / "figures").glob("*.png")) == \
+        sorted(f"{terrain}.png" for terrain in MAPPED)
+
+
 # --- compare ----------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")

@@ -22,22 +22,33 @@ the best validation accuracy, the epoch and wall seconds to it. Test-set figures
 the ``compare`` stage, which evaluates every checkpoint here.
 
 Each seed is one MLflow run ``ablation-<cell>-s<seed>``, tagged ``cell`` and ``ablation``.
+
+Seeds train one after another in this process (each training uses every core), or, with a
+Dask scheduler configured (:func:`quadtrav.parallel.scheduler_address`), all at once on that
+cluster's workers, which log to this process's tracking store (on a cluster: a tracking
+server, ``MLFLOW_TRACKING_URI``, or a store on the filesystem they share).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import signal
 import statistics
+import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from omegaconf import OmegaConf
 
+from quadtrav import tracking
 from quadtrav.ablation.config import ablation_config
 from quadtrav.atomic import write_json
-from quadtrav.config import load_params, stage_parser
-from quadtrav.errors import QuadtravError, run_main
+from quadtrav.config import load_params, run_stage_work, stage_parser
+from quadtrav.errors import QuadtravError
 from quadtrav.fingerprint import code_sha256, files_sha256
+from quadtrav.parallel import Interrupted, run_jobs, scheduler_address
 
 STAGE_MODULE = "quadtrav.ablation.__main__"
 DATA_DIR = Path("data/datasets")
@@ -77,32 +88,79 @@ def fingerprint(cfg: Any, model: str, data_dir: Path = DATA_DIR) -> dict[str, An
             "code": code_sha256(STAGE_MODULE)}
 
 
+@dataclass(frozen=True)
+class SeedJob:
+    """One seed of a cell to train: its whole config, and absolute paths (a cluster's
+    workers run elsewhere, on a filesystem they share)."""
+
+    cell: str
+    seed: int
+    cfg: Any
+    model: str
+    params: Path
+    data_dir: Path
+    cell_dir: Path
+    wanted: dict[str, Any]
+
+
+def train_seed(job: SeedJob) -> int:
+    """Train one seed and mark it complete (its ``.config.json``, written last)."""
+    from quadtrav.train.stage import train_model
+
+    config_file = job.cell_dir / f"s{job.seed}.config.json"
+    config_file.unlink(missing_ok=True)
+    train_model(job.cfg, job.model, job.params, str(job.params), name=f"s{job.seed}",
+                run_label=f"ablation-{job.cell}-s{job.seed}",
+                extra_tags={"ablation": "1", "cell": job.cell}, data_dir=job.data_dir,
+                models_dir=job.cell_dir, reports_dir=job.cell_dir)
+    write_json(config_file, job.wanted)
+    return job.seed
+
+
+def _train_seed_on_worker(job_and_store: tuple[SeedJob, str]) -> int:
+    """:func:`train_seed` on a cluster's worker, logging to the client's tracking store."""
+    job, store = job_and_store
+    os.environ[tracking.ENV_URI] = store
+    return train_seed(job)
+
+
 def run(cell: str, params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         out_dir: Path = OUT_DIR, reports_dir: Path = REPORTS_DIR,
         data_dir: Path = DATA_DIR) -> dict[str, Any]:
-    from quadtrav.train.stage import train_model
-
     overrides = list(overrides or [])
     seeds = ablation_config(load_params(params, overrides), params).seeds
     cell_dir = out_dir / cell
-    results: dict[str, dict[str, Any]] = {}
+    todo: list[SeedJob] = []
     for index, seed in enumerate(seeds, 1):
         cfg, model = seed_config(params, overrides, cell, seed)
-        config_file = cell_dir / f"s{seed}.config.json"
-        metrics_file = cell_dir / f"s{seed}.json"
         wanted = fingerprint(cfg, model, data_dir)
-        if _done(config_file, metrics_file, wanted):
+        if _done(cell_dir / f"s{seed}.config.json", cell_dir / f"s{seed}.json", wanted):
             print(f"ablation {cell}: seed {seed} ({index}/{len(seeds)}) done before, kept",
                   flush=True)
         else:
-            print(f"ablation {cell}: seed {seed} ({index}/{len(seeds)})", flush=True)
-            config_file.unlink(missing_ok=True)
-            train_model(cfg, model, params, str(params), name=f"s{seed}",
-                        run_label=f"ablation-{cell}-s{seed}",
-                        extra_tags={"ablation": "1", "cell": cell},
-                        data_dir=data_dir, models_dir=cell_dir, reports_dir=cell_dir)
-            write_json(config_file, wanted)  # last: marks the seed complete
-        results[f"s{seed}"] = json.loads(metrics_file.read_text())
+            todo.append(SeedJob(cell, seed, cfg, model, params.resolve(), data_dir.resolve(),
+                                cell_dir.resolve(), wanted))
+    scheduler = scheduler_address()
+    if scheduler and todo:
+        print(f"ablation {cell}: seeds {', '.join(str(job.seed) for job in todo)} on "
+              f"{scheduler}", flush=True)
+        store = tracking.tracking_uri()
+        try:
+            for seed in run_jobs(_train_seed_on_worker, [(job, store) for job in todo], 1,
+                                 scheduler):
+                print(f"ablation {cell}: seed {seed} done", flush=True)
+        except Interrupted as stop:
+            print(f"ablation {cell}: stopped by {signal.Signals(stop.signum).name}: "
+                  f"{len(seeds) - len(todo) + stop.done} of {len(seeds)} seeds done and "
+                  "kept; `dvc repro` resumes the rest", file=sys.stderr)
+            raise SystemExit(128 + stop.signum) from None
+    else:  # here, one after another: each training uses every core
+        for job in todo:
+            print(f"ablation {cell}: seed {job.seed} ({seeds.index(job.seed) + 1}/"
+                  f"{len(seeds)})", flush=True)
+            train_seed(job)
+    results = {f"s{seed}": json.loads((cell_dir / f"s{seed}.json").read_text())
+               for seed in seeds}
     summary = summarise(cell, results)
     write_json(reports_dir / f"{cell}.json", summary)
     mean = summary["mean"]
@@ -142,4 +200,4 @@ def main(argv: list[str] | None = None) -> None:
     parser = stage_parser("python -m quadtrav.ablation", __doc__, "ablation.seeds=[0]")
     parser.add_argument("--cell", required=True, help="a key of ablation.cells")
     args = parser.parse_args(argv)
-    run_main(lambda: run(args.cell, args.params, args.overrides))
+    run_stage_work(lambda: run(args.cell, args.params, args.overrides))

@@ -18,11 +18,18 @@ Each map records a fingerprint of what it was computed from (the heightmap's and
 classifier file's bytes, patch geometry, map settings, every module this command imports);
 a map whose fingerprint matches is
 kept, so an interrupted stage (``data/maps`` persists) resumes where it stopped.
+
+Terrains are mapped one after another in this process (torch's threads use every core), or,
+with a Dask scheduler configured (:func:`quadtrav.parallel.scheduler_address`), one job per
+terrain on that cluster's workers.
 """
 
 from __future__ import annotations
 
+import signal
+import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +51,7 @@ from quadtrav.fingerprint import code_sha256, file_sha256, fingerprint
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.maps.compute import traversability_maps
 from quadtrav.maps.format import TraversabilityMap
+from quadtrav.parallel import Interrupted, run_jobs, scheduler_address
 
 STAGE_MODULE = "quadtrav.maps.stage"
 """The stage's command: every module it imports is in each map's fingerprint."""
@@ -98,6 +106,84 @@ def remove_stale(maps_dir: Path, files: dict[str, Path], heightmap_files: list[P
     return len(stale)
 
 
+@dataclass(frozen=True)
+class TerrainJob:
+    """One terrain's maps, every configured classifier: what :func:`map_terrain` needs,
+    with absolute paths (a cluster's workers run elsewhere, on a filesystem they share)."""
+
+    heightmap_file: Path
+    dataset_file: Path
+    classifiers: tuple[tuple[str, Path], ...]
+    patch: PatchConfig
+    maps: MapsConfig
+    threshold: float
+    code_sha: str
+    maps_dir: Path
+    figure_file: Path
+
+
+_LOADED: dict[tuple[str, ...], Any] = {}
+"""What this process loaded, by what it was loaded from: classifiers and labeled sets are
+read once per process, here or in a cluster's long-lived worker."""
+
+
+def _classifier(name: str, file: Path, patch: PatchConfig) -> Any:
+    key = ("classifier", name, file_sha256(file), fingerprint(as_dict(patch)))
+    if key not in _LOADED:
+        _LOADED[key] = load_classifier(name, file, patch)
+    return _LOADED[key]
+
+
+def labeled_set(dataset_file: Path) -> Any:
+    """A set's labeled samples (:func:`quadtrav.evaluate.stage.load_set`: a missing or
+    empty file is one error naming it), read once per process."""
+    if not dataset_file.is_file():
+        return load_set(dataset_file)  # raises, naming the file
+    key = ("set", str(dataset_file), file_sha256(dataset_file))
+    if key not in _LOADED:
+        if len(_LOADED) > 16:  # a long-lived worker of many runs
+            _LOADED.clear()
+        _LOADED[key] = load_set(dataset_file)
+    return _LOADED[key]
+
+
+def map_terrain(job: TerrainJob) -> tuple[str, int, dict[str, float]]:
+    """Write one terrain's missing maps and its figure: the terrain's name, how many maps
+    were computed, and each classifier's traversable share. A map whose fingerprint
+    matches is kept."""
+    heightmap = Heightmap.load(job.heightmap_file)
+    maps: dict[str, TraversabilityMap] = {}
+    missing: dict[str, str] = {}  # classifier name -> the fingerprint its map must carry
+    for name, classifier_file in job.classifiers:
+        wanted = map_fingerprint(job.heightmap_file, classifier_file, job.patch, job.maps,
+                                 job.code_sha)
+        tmap = _kept(job.maps_dir / name / job.heightmap_file.name, wanted)
+        if tmap is None:
+            missing[name] = wanted
+        else:
+            maps[name] = tmap
+    if missing:  # one pass over the terrain's lattices for every classifier it lacks
+        files = dict(job.classifiers)
+        classifiers = [_classifier(name, files[name], job.patch) for name in missing]
+        made = traversability_maps(heightmap, classifiers, job.patch, job.maps.headings,
+                                   job.maps.stride)
+        for (name, wanted), tmap in zip(missing.items(), made, strict=True):
+            tmap.meta.update({"fingerprint": wanted, "terrain": job.heightmap_file.stem})
+            tmap.save(job.maps_dir / name / job.heightmap_file.name)
+            maps[name] = tmap
+    maps = {name: maps[name] for name, _ in job.classifiers}  # the configured order
+    shares = {name: round(tmap.traversable_share(job.threshold), 4)
+              for name, tmap in maps.items()}
+
+    from quadtrav.figures import save_png
+    from quadtrav.maps.figure import map_figure, truth_from_dataset
+
+    labeled = labeled_set(job.dataset_file)
+    truth = truth_from_dataset(labeled, job.heightmap_file.stem, job.dataset_file)
+    save_png(map_figure(heightmap, list(maps.values()), truth), job.figure_file, dpi=80)
+    return job.heightmap_file.stem, len(missing), shares
+
+
 def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         terrains_dir: Path = TERRAINS_DIR, data_dir: Path = DATA_DIR,
         models_dir: Path = MODELS_DIR, eval_dir: Path = EVAL_DIR, maps_dir: Path = MAPS_DIR,
@@ -115,49 +201,34 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         heightmap_files += found
         set_of.update({path: name for path in found})
     files = classifier_files(cfg.models, models_dir, eval_dir)
-    labeled = {name: load_set(data_dir / f"{name}.npz") for name in sets}
-
-    from quadtrav.figures import save_png
-    from quadtrav.maps.figure import map_figure, truth_from_dataset
+    for name in sets:  # a missing or empty set is named before any work
+        labeled_set((data_dir / f"{name}.npz").resolve())
 
     code_sha = code_sha256(STAGE_MODULE)
-    loaded_classifiers: dict[str, Any] = {}
-    computed = kept = 0
+    classifiers = tuple((name, path.resolve()) for name, path in files.items())
+    jobs = [TerrainJob(path.resolve(), (data_dir / f"{set_of[path]}.npz").resolve(),
+                       classifiers, patch, cfg.maps, cfg.threshold, code_sha,
+                       maps_dir.resolve(), (figures_dir / f"{path.stem}.png").resolve())
+            for path in heightmap_files]
+    scheduler = scheduler_address()
+    # locally in this process: the dense CNN passes use every core through torch's threads
+    results = run_jobs(map_terrain, jobs, 1, scheduler) if scheduler else map(map_terrain, jobs)
+    computed = 0
     started = time.perf_counter()
     summary: dict[str, dict[str, float]] = {}
-    for heightmap_file in tqdm(heightmap_files, desc="maps", unit="terrain"):
-        heightmap = Heightmap.load(heightmap_file)
-        maps: dict[str, TraversabilityMap] = {}
-        missing: dict[str, str] = {}  # classifier name -> the fingerprint its map must carry
-        for name, classifier_file in files.items():
-            wanted = map_fingerprint(heightmap_file, classifier_file, patch, cfg.maps,
-                                     code_sha)
-            tmap = _kept(maps_dir / name / heightmap_file.name, wanted)
-            if tmap is None:
-                missing[name] = wanted
-            else:
-                maps[name] = tmap
-        for name in missing:
-            if name not in loaded_classifiers:
-                loaded_classifiers[name] = load_classifier(name, files[name], patch)
-        if missing:  # one pass over the terrain's patches for every classifier it lacks
-            made = traversability_maps(heightmap, [loaded_classifiers[n] for n in missing],
-                                       patch, cfg.maps.headings, cfg.maps.stride)
-            for (name, wanted), tmap in zip(missing.items(), made, strict=True):
-                tmap.meta.update({"fingerprint": wanted, "terrain": heightmap_file.stem})
-                tmap.save(maps_dir / name / heightmap_file.name)
-                maps[name] = tmap
-        computed += len(missing)
-        kept += len(files) - len(missing)
-        maps = {name: maps[name] for name in files}  # the configured order, for the figure
-        for name, tmap in maps.items():
-            summary.setdefault(name, {})[heightmap_file.stem] = round(
-                tmap.traversable_share(cfg.threshold), 4)
-        name = set_of[heightmap_file]
-        truth = truth_from_dataset(labeled[name], heightmap_file.stem,
-                                   data_dir / f"{name}.npz")
-        save_png(map_figure(heightmap, list(maps.values()), truth),
-                 figures_dir / f"{heightmap_file.stem}.png", dpi=80)
+    try:
+        for terrain, made, shares in tqdm(results, total=len(jobs), desc="maps",
+                                          unit="terrain"):
+            computed += made
+            for name, share in shares.items():
+                summary.setdefault(name, {})[terrain] = share
+    except Interrupted as stop:
+        print(f"maps: stopped by {signal.Signals(stop.signum).name} on {scheduler}: "
+              f"{stop.done} of {len(jobs)} terrains done and kept in {maps_dir}/; "
+              "`dvc repro` resumes the rest", file=sys.stderr)
+        raise SystemExit(128 + stop.signum) from None
+    kept = len(jobs) * len(files) - computed
+    summary = {name: dict(sorted(shares.items())) for name, shares in summary.items()}
     removed = remove_stale(maps_dir, files, heightmap_files)
     seconds = time.perf_counter() - started
     with tracking.start_run("maps", params=flatten({"maps": as_dict(cfg.maps),
@@ -169,8 +240,10 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         mlflow.log_metrics({f"{name}.traversable_share_mean":
                             sum(shares.values()) / len(shares)
                             for name, shares in summary.items()})
+    where = f" on {scheduler}" if scheduler else ""
     tqdm.write(f"maps: {computed} computed, {kept} kept, {removed} stale removed; "
-               f"{len(heightmap_files)} terrains x {len(files)} classifiers in {seconds:.0f} s")
+               f"{len(heightmap_files)} terrains x {len(files)} classifiers in "
+               f"{seconds:.0f} s{where}")
     return summary
 
 
