@@ -228,6 +228,46 @@ def evaluate_heightmap(
         typer.echo(line)
 
 
+@app.command()
+def cluster(
+    system: Annotated[str, typer.Argument(help="the batch system: slurm or pbs")],
+    jobs: Annotated[int, typer.Option(help="batch jobs to submit")] = 4,
+    cores: Annotated[int, typer.Option(help="cores per job: one worker process each")] = 16,
+    memory: Annotated[str, typer.Option(help="memory per job")] = "32GB",
+    walltime: Annotated[str, typer.Option(help="each job's time limit")] = "04:00:00",
+    queue: Annotated[str | None, typer.Option(help="the partition or queue")] = None,
+    account: Annotated[str | None, typer.Option(help="the account to charge")] = None,
+    show_script: Annotated[bool, typer.Option(
+        "--show-script", help="print the job script and submit nothing")] = False,
+) -> None:
+    """Start Dask workers on SLURM or PBS and print the address for `dvc repro`.
+
+    Example: quadtrav cluster slurm --jobs 10 --queue cpu, then in another shell
+    DASK_SCHEDULER_ADDRESS=<address> dvc repro. Ctrl-C ends the jobs."""
+    import time
+
+    from quadtrav.cluster import job_queue_cluster
+
+    try:
+        batch = job_queue_cluster(system, cores, memory, walltime, queue, account)
+    except QuadtravError as error:
+        fail(error)
+    with batch:
+        if show_script:
+            typer.echo(batch.job_script())
+            return
+        batch.scale(jobs=jobs)
+        typer.echo(f"submitted {jobs} {system} jobs of {cores} workers; scheduler at "
+                   f"{batch.scheduler_address}, dashboard {batch.dashboard_link}")
+        typer.echo(f"run the pipeline on it: DASK_SCHEDULER_ADDRESS={batch.scheduler_address} "
+                   "dvc repro   (Ctrl-C here ends the jobs)")
+        try:
+            while True:
+                time.sleep(60)
+        except KeyboardInterrupt:
+            typer.echo("cluster: ending the jobs")
+
+
 @app.command("stage-times")
 def stage_times(
     since: Annotated[str | None, typer.Option(
