@@ -625,6 +625,30 @@ stages:
     plots:
       - reports/navigation:
           cache: false
+  summary:   # the result at a glance: what the README's first figure and table are made of
+    cmd: python -m quadtrav.summary
+    deps:
+      - reports/metrics/baseline.json
+      - reports/metrics/improved.json
+      - reports/protocols.json
+      - reports/ceiling.json
+      - reports/navigation.json
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/protocols/__init__.py
+      - src/quadtrav/protocols/report.py
+      - src/quadtrav/summary
+    metrics:
+      - reports/summary.json:
+          cache: false
+    outs:
+      - reports/summary.png:
+          cache: false
 
 # Plots across stages: `dvc plots show training-accuracy` (and `dvc plots diff` of experiments)
 plots:

@@ -1,0 +1,1 @@
+"""The ``summary`` stage: the pipeline's headline figures in one file and one figure."""

@@ -1,0 +1,3 @@
+from quadtrav.summary.stage import main
+
+main()

@@ -1,0 +1,131 @@
+"""The ``summary`` stage: the result at a glance, from the reports the other stages wrote.
+
+    python -m quadtrav.summary [--params params.yaml]
+
+Reads ``reports/metrics/<model>.json`` (the headline models on the test set),
+``reports/protocols.json`` (the same setups under each evaluation protocol),
+``reports/ceiling.json`` (the approach probe's label ceiling on test) and
+``reports/navigation.json`` (closed-loop success per map source), and writes
+``reports/summary.json`` (DVC metrics: what the README's table is rendered from,
+``quadtrav docs``) and ``reports/summary.png``: the paper's accuracy beside ours per model
+and protocol, the label ceiling, and navigation success per source. It computes nothing
+new: every figure is copied from the report named beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from quadtrav import tracking
+from quadtrav.atomic import write_json
+from quadtrav.config import run_stage
+from quadtrav.errors import QuadtravError
+
+REPORTS_DIR = Path("reports")
+MODELS = ("baseline", "improved")
+PROTOCOLS = ("terrains", "trajectories", "patches")
+"""The protocols shown, ours first (the test-as-validation split is the patch split's
+variant; ``reports/comparison.md`` has it)."""
+
+
+def _read(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise QuadtravError(path, "no such report (run `dvc repro` up to the stage that "
+                                  "writes it)")
+    try:
+        return json.loads(path.read_text())
+    except ValueError as error:
+        raise QuadtravError(path, f"not JSON ({error})") from error
+
+
+def _need(report: dict[str, Any], path: Path, *keys: str) -> Any:
+    value: Any = report
+    for depth, key in enumerate(keys):
+        if not isinstance(value, dict) or key not in value:
+            raise QuadtravError(path, f"no {'.'.join(keys[:depth + 1])} (written by an older "
+                                      "stage? run `dvc repro`)")
+        value = value[key]
+    return value
+
+
+def summarise(reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
+    """The headline figures, each copied from its report (fractions, not percentages)."""
+    protocols_file = reports_dir / "protocols.json"
+    ceiling_file = reports_dir / "ceiling.json"
+    navigation_file = reports_dir / "navigation.json"
+    protocols = _read(protocols_file)
+    ceiling = _need(_read(ceiling_file), ceiling_file, "sets", "test")
+    navigation = _read(navigation_file)
+    models: dict[str, Any] = {}
+    for model in MODELS:
+        metrics_file = reports_dir / "metrics" / f"{model}.json"
+        metrics = _read(metrics_file)
+        setup = _need(protocols, protocols_file, "setups", model)
+        probe = _need(ceiling, ceiling_file, "classifiers", model)
+        models[model] = {
+            "paper_accuracy": _need(protocols, protocols_file, "paper", model),
+            "train_set": setup["train_set"],
+            "test_accuracy": _need(metrics, metrics_file, "accuracy"),
+            "test_accuracy_interval": [metrics["ci95"]["accuracy"]["low"],
+                                       metrics["ci95"]["accuracy"]["high"]],
+            "test_auc": _need(metrics, metrics_file, "auc"),
+            "test_fpr": _need(metrics, metrics_file, "fpr"),
+            "probe_expected_accuracy": probe["expected_accuracy"],
+            "protocols": {
+                name: {"accuracy": entry["mean"]["accuracy"],
+                       "accuracy_interval": entry["accuracy_interval"],
+                       "leakage": entry["leakage"]}
+                for name in PROTOCOLS
+                for entry in [_need(protocols, protocols_file, "setups", model, "protocols",
+                                    name)]},
+        }
+    sources = _need(navigation, navigation_file, "sources")
+    return {
+        "models": models,
+        "majority_accuracy": _need(_read(reports_dir / "metrics" / "improved.json"),
+                                   reports_dir / "metrics" / "improved.json",
+                                   "traversable_share"),
+        "label_ceiling": {"test": ceiling["ceiling"],
+                          "test_interval": ceiling["ceiling_interval"]},
+        "navigation": {
+            "terrain_set": navigation["terrain_set"],
+            "terrains": navigation["terrains"],
+            "episodes_per_source": navigation["episodes_per_source"],
+            "sources": {name: {"success_rate": entry["success_rate"],
+                               "success_interval": [entry["success_ci95_low"],
+                                                    entry["success_ci95_high"]],
+                               "spl": entry["spl"]}
+                        for name, entry in sources.items()},
+        },
+    }
+
+
+def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
+        reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
+    began = time.time()
+    summary = summarise(reports_dir)
+    from quadtrav.figures import save_png
+    from quadtrav.summary.figure import summary_figure
+
+    write_json(reports_dir / "summary.json", summary)
+    save_png(summary_figure(summary), reports_dir / "summary.png", dpi=100)
+    with tracking.start_run("summary", started=began):
+        import mlflow
+
+        mlflow.log_metrics({f"{model}.{key}": entry[key] for model, entry in
+                            summary["models"].items()
+                            for key in ("test_accuracy", "probe_expected_accuracy")})
+        mlflow.log_artifact(str(reports_dir / "summary.png"))
+    print(f"summary: wrote {reports_dir / 'summary.json'} and {reports_dir / 'summary.png'}")
+    return summary
+
+
+def main(argv: list[str] | None = None) -> None:
+    run_stage("python -m quadtrav.summary", __doc__, "", run, argv)
+
+
+if __name__ == "__main__":
+    main()
