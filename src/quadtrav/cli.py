@@ -268,6 +268,31 @@ def cluster(
             typer.echo("cluster: ending the jobs")
 
 
+@app.command()
+def docs(
+    check: Annotated[bool, typer.Option(
+        "--check", help="change nothing; exit 1 naming each page that differs")] = False,
+) -> None:
+    """Fill README.md's and docs/'s marked blocks from the committed reports.
+
+    Example: quadtrav docs (after dvc repro), or quadtrav docs --check (as the tests do)."""
+    from quadtrav.atomic import write_text
+    from quadtrav.docs.render import render
+
+    try:
+        made = render(Path("."))
+    except QuadtravError as error:
+        fail(error)
+    stale = [page for page, text in made.items() if page.read_text() != text]
+    if check:
+        for page in stale:
+            typer.echo(f"{page}: differs from its reports (run `quadtrav docs`)", err=True)
+        raise typer.Exit(1 if stale else 0)
+    for page in stale:
+        write_text(page, made[page])
+    typer.echo(f"docs: {len(made)} pages, {len(stale)} rewritten from reports/")
+
+
 @app.command("stage-times")
 def stage_times(
     since: Annotated[str | None, typer.Option(
@@ -276,12 +301,22 @@ def stage_times(
     cells: Annotated[bool, typer.Option(
         help="one row per ablation cell instead of one for the grid")] = False,
     experiment: Annotated[str, typer.Option(help="the MLflow experiment")] = "quadtrav",
+    json_out: Annotated[Path | None, typer.Option(
+        "--json", help="also write the rows to this file (reports/stage_times.json: what "
+                       "the docs' table is rendered from)")] = None,
+    note: Annotated[str, typer.Option(
+        help="with --json: how the run was made, e.g. 'from scratch, idle machine'")] = "",
 ) -> None:
-    """Each stage's wall time in the latest `dvc repro`, read from the MLflow runs."""
+    """Each stage's wall time in the latest `dvc repro`, read from the MLflow runs.
+
+    Example: quadtrav stage-times --json reports/stage_times.json --note 'from scratch'
+    """
     from datetime import UTC, datetime
 
-    from quadtrav.stage_times import finished_runs, table
+    from quadtrav.atomic import write_json
+    from quadtrav.stage_times import finished_runs, table, to_json
     from quadtrav.stage_times import stage_times as times
+    from quadtrav.tracking import git_commit
 
     since_ms = None
     if since is not None:
@@ -297,6 +332,9 @@ def stage_times(
     except QuadtravError as error:
         fail(error)
     typer.echo(table(rows, grouped=not cells))
+    if json_out is not None:
+        write_json(json_out, to_json(rows, git_commit(), note))
+        typer.echo(f"wrote {json_out}")
 
 
 if __name__ == "__main__":

@@ -120,3 +120,16 @@ def table(rows: list[StageTime], grouped: bool = True) -> str:
         lines.append(f"| all | {sum(r.runs for r in rows)} | {_minutes(busy)} in stages, "
                      f"{_minutes(span)} first start to last end |")
     return "\n".join(lines)
+
+
+def to_json(rows: list[StageTime], commit: str, note: str = "") -> dict[str, Any]:
+    """The rows as ``reports/stage_times.json`` holds them (what the docs' table is rendered
+    from): each stage's runs, start and end (ms since the epoch) and summed duration."""
+    return {"commit": commit, "note": note,
+            "stages": [{"stage": row.stage, "runs": row.runs, "started_ms": row.started_ms,
+                        "ended_ms": row.ended_ms, "busy_ms": row.busy_ms} for row in rows]}
+
+
+def from_json(saved: dict[str, Any]) -> list[StageTime]:
+    """The rows of :func:`to_json`'s output."""
+    return [StageTime(**row) for row in saved["stages"]]

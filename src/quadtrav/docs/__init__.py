@@ -1,0 +1,1 @@
+"""The documentation's figures, rendered from the committed reports (``quadtrav docs``)."""

@@ -1,0 +1,237 @@
+"""What each marked block of the docs is made of: one function per block name, each reading
+the committed reports (``reports/``) and returning Markdown.
+
+Every figure a stage or a benchmark produces reaches README.md and docs/ through here, so a
+page cannot drift from the reports: ``quadtrav docs`` rewrites the blocks after a run, and a
+test fails when a committed page differs from what this module makes of the committed
+reports.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from quadtrav.errors import QuadtravError
+
+REPORTS_DIR = Path("reports")
+PAGES = ("README.md", "docs")
+"""The pages the renderer fills: README.md and every Markdown file under docs/."""
+
+
+def _pct(value: float, digits: int = 1) -> str:
+    return f"{100 * value:.{digits}f}%"
+
+
+def _interval(pair: list[float]) -> str:
+    return f"[{_pct(pair[0])}, {_pct(pair[1])}]"
+
+
+def _minutes(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.1f} min"
+
+
+class Reports:
+    """The committed reports, read on first use; a missing or broken one is one error
+    naming it."""
+
+    def __init__(self, root: Path = REPORTS_DIR):
+        self.root = root
+        self._read: dict[str, Any] = {}
+
+    def json(self, name: str) -> Any:
+        if name not in self._read:
+            path = self.root / name
+            try:
+                self._read[name] = json.loads(path.read_text())
+            except FileNotFoundError:
+                raise QuadtravError(path, "no such report (run `dvc repro`, or the benchmark "
+                                          "that writes it)") from None
+            except ValueError as error:
+                raise QuadtravError(path, f"not JSON ({error})") from error
+        return self._read[name]
+
+    def section(self, name: str, heading: str) -> str:
+        """The body of the ``## heading`` section of a generated Markdown report."""
+        path = self.root / name
+        if not path.is_file():
+            raise QuadtravError(path, "no such report (run `dvc repro`)")
+        text = path.read_text()
+        match = re.search(rf"^## {re.escape(heading)}\n(.*?)(?=^## |\Z)", text,
+                          re.DOTALL | re.MULTILINE)
+        if match is None:
+            raise QuadtravError(path, f"no section '## {heading}'")
+        # the report's own relative links, from the repository's root
+        body = match.group(1).strip()
+        return re.sub(r"\]\((?!https?:|#|/)([^)]+)\)", r"](reports/\1)", body)
+
+
+# --- README ---------------------------------------------------------------------------
+
+def glance(reports: Reports) -> str:
+    """The result at a glance (``reports/summary.json``): the paper beside ours per model
+    and protocol, the label ceiling, and navigation success per map source."""
+    summary = reports.json("summary.json")
+    ceiling = summary["label_ceiling"]
+    lines = ["| model (training maps) | paper | ours: held-out terrains | held-out "
+             "trajectories | random patch split | on the probe's poses (ceiling "
+             f"{_pct(ceiling['test'])}) | AUC | FPR |",
+             "|---|---|---|---|---|---|---|---|"]
+    for model, entry in summary["models"].items():
+        protocols = entry["protocols"]
+        lines.append(
+            f"| {model} ({entry['train_set']}) | {_pct(entry['paper_accuracy'], 0)} | "
+            f"**{_pct(entry['test_accuracy'])}** {_interval(entry['test_accuracy_interval'])}"
+            f" | {_pct(protocols['trajectories']['accuracy'])} | "
+            f"{_pct(protocols['patches']['accuracy'])} | "
+            f"{_pct(entry['probe_expected_accuracy'])} | {entry['test_auc']:.3f} | "
+            f"{_pct(entry['test_fpr'])} |")
+    nav = summary["navigation"]
+    names = {"none": "goal only", "geometric": "geometric filters", "baseline": "baseline CNN",
+             "improved": "improved CNN"}
+    rates = ", ".join(f"{names.get(source, source)} **{_pct(entry['success_rate'], 0)}**"
+                      for source, entry in nav["sources"].items())
+    lines += ["", f"Always answering 'traversable' scores {_pct(summary['majority_accuracy'])} "
+                  f"on the test set; the label ceiling "
+                  f"{_pct(ceiling['test'])} {_interval(ceiling['test_interval'])} is the best "
+                  "accuracy the robot's own labels allow where the test samples are. "
+                  f"Closed loop, episodes reaching their goal ({nav['episodes_per_source']} "
+                  f"per source, {nav['terrains']} {nav['terrain_set']} terrains): {rates}."]
+    return "\n".join(lines)
+
+
+def stage_times(reports: Reports) -> str:
+    """Each stage's wall time in the measured `dvc repro` (``reports/stage_times.json``,
+    written by ``quadtrav stage-times --json``)."""
+    from quadtrav.stage_times import from_json, table
+
+    saved = reports.json("stage_times.json")
+    rows = from_json(saved)
+    note = f" ({saved['note']})" if saved.get("note") else ""
+    return (f"Measured at {saved['commit'][:7]}{note}, from the stages' MLflow runs "
+            f"(`quadtrav stage-times`):\n\n{table(rows)}")
+
+
+def repro_time(reports: Reports) -> str:
+    """`dvc repro`'s wall time in one sentence (``reports/stage_times.json``)."""
+    from quadtrav.stage_times import from_json
+
+    saved = reports.json("stage_times.json")
+    rows = from_json(saved)
+    span = (max(r.ended_ms for r in rows) - min(r.started_ms for r in rows)) / 1000
+    probe = sum(r.busy_ms for r in rows if r.stage == "ceiling") / 1000
+    day = datetime.fromtimestamp(min(r.started_ms for r in rows) / 1000, UTC).date()
+    note = f", {saved['note']}" if saved.get("note") else ""
+    return (f"`make repro` took **{_minutes(span)}** at {saved['commit'][:7]} ({day}{note}), "
+            f"{_minutes(probe)} of it the label-ceiling probe.")
+
+
+# --- docs/ ----------------------------------------------------------------------------
+
+def paper_table(reports: Reports) -> str:
+    """The paper's Table 1 beside ours (``reports/comparison.md``, the compare stage)."""
+    return reports.section("comparison.md", "The paper's table beside ours")
+
+
+def protocols(reports: Reports) -> str:
+    """The evaluation protocols (``reports/comparison.md``)."""
+    return reports.section("comparison.md", "Evaluation protocols: where a 96% can come from")
+
+
+def ceiling(reports: Reports) -> str:
+    """The label ceiling where the test samples are (``reports/comparison.md``)."""
+    return reports.section("comparison.md", "The label ceiling where the test samples are")
+
+
+def ablation(reports: Reports) -> str:
+    """The ablation grid and what each change is worth (``reports/comparison.md``)."""
+    return (reports.section("comparison.md", "The ablation grid") + "\n\n"
+            + reports.section("comparison.md", "What each change is worth"))
+
+
+def navigation(reports: Reports) -> str:
+    """Closed-loop results per map source (``reports/navigation.md``)."""
+    path = reports.root / "navigation.md"
+    if not path.is_file():
+        raise QuadtravError(path, "no such report (run `dvc repro navigate`)")
+    body = path.read_text().split("\n", 1)[1].strip()  # without its title
+    return re.sub(r"^## ", "### ", body, flags=re.MULTILINE)
+
+
+def training(reports: Reports) -> str:
+    """The headline models' training (``reports/train/<model>.json``)."""
+    lines = ["| model | training patches | best val accuracy | at epoch | epochs run | "
+             "samples/s | wall time |", "|---|---|---|---|---|---|---|"]
+    for model in ("baseline", "improved"):
+        entry = reports.json(f"train/{model}.json")
+        lines.append(f"| {model} | {entry['train_samples']:,} | "
+                     f"{_pct(entry['best_val_acc'])} | {entry['best_epoch']} | "
+                     f"{entry['epochs_run']} | {entry['train_samples_per_s']:,.0f} | "
+                     f"{_minutes(entry['wall_s'])} |")
+    return "\n".join(lines)
+
+
+def map_benchmark(reports: Reports) -> str:
+    """The traversability-map benchmark (``reports/benchmarks/traversability_map.json``)."""
+    bench = reports.json("benchmarks/traversability_map.json")
+    lines = ["| heightmap | poses (32 headings) | dense path | speed-up over the patch path | "
+             "largest ΔP | peak RSS |", "|---|---|---|---|---|---|"]
+    for entry in bench["maps"].values():
+        lines.append(f"| {entry['samples']} at {entry['resolution_m']} m | "
+                     f"{entry['poses']:,} | **{entry['dense_s']:.1f} s** | "
+                     f"{entry['speedup']:.0f}x | {entry['max_abs_p_difference']:.1e} | "
+                     f"{entry['peak_rss_mb']} MB |")
+    stage = bench["stage"]
+    lines += ["", f"The maps stage's work on one terrain ({len(stage['classifiers'])} "
+                  f"classifiers, stride {stage['stride']}): {stage['dense_s']:.1f} s, against "
+                  f"{stage['patches_s']:.1f} s by the patch path ({bench['threads']} threads, "
+                  f"{bench['classifier']} CNN)."]
+    return "\n".join(lines)
+
+
+def dataset(reports: Reports) -> str:
+    """Every labeled set's size and class balance (``reports/dataset.json``)."""
+    data = reports.json("dataset.json")
+    lines = ["| set | patches | traversable | same-time pair disagreement d | its bound "
+             "1 - d/2 |", "|---|---|---|---|---|"]
+    for name, entry in data["sets"].items():
+        single = entry["repeatability"]["single"]
+        lines.append(f"| {name} | {entry['samples']:,} | {_pct(entry['traversable_share'])} | "
+                     f"{_pct(single['d'])} | {_pct(single['bound'])} |")
+    return "\n".join(lines)
+
+
+BLOCKS: dict[str, Callable[[Reports], str]] = {
+    "glance": glance, "stage-times": stage_times, "repro-time": repro_time,
+    "paper-table": paper_table, "protocols": protocols, "ceiling": ceiling,
+    "ablation": ablation, "navigation": navigation, "training": training,
+    "map-benchmark": map_benchmark, "dataset": dataset,
+}
+
+
+def pages(root: Path) -> list[Path]:
+    """README.md and the Markdown pages under docs/."""
+    return [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+
+
+def render(root: Path = Path(".")) -> dict[Path, str]:
+    """Every page as the renderer makes it of ``root/reports``: page -> text."""
+    from quadtrav.docs.blocks import render_page
+
+    reports = Reports(root / REPORTS_DIR)
+    made: dict[Path, str] = {}
+    for page in pages(root):
+        def block(name: str, page: Path = page) -> str:
+            if name not in BLOCKS:
+                raise QuadtravError(page, f"unknown block 'reports:{name}' (known: "
+                                          f"{', '.join(BLOCKS)})")
+            body = BLOCKS[name](reports)
+            up = "../" * len(page.parent.relative_to(root).parts)  # links from the page
+            return body.replace("](reports/", f"]({up}reports/")
+
+        made[page] = render_page(page.read_text(), block, page)
+    return made
