@@ -55,8 +55,8 @@ render-deps:  ## Debian packages for offscreen rendering (quadtrav render-trial)
 params: $(STAMP)  ## recompose params.yaml from conf/ after editing conf/
 	$(VENV)/bin/quadtrav params
 
-ui: $(STAMP)  ## the MLflow UI on this project's store, at http://127.0.0.1:5000
-	$(VENV)/bin/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlflow.db --port 5000
+ui: $(STAMP)  ## the MLflow UI on this project's store, opened on the pipeline's runs
+	$(VENV)/bin/quadtrav ui --port 5000
 
 lock:  ## re-resolve pyproject.toml's dependencies into requirements.lock (exact pins)
 	rm -rf .lock-venv && python3 -m venv .lock-venv

@@ -20,7 +20,9 @@ def params(
     overrides: Annotated[list[str] | None, typer.Argument(
         help="Hydra overrides, e.g. terrain=small or terrain.size_m=8")] = None,
 ) -> None:
-    """Compose conf/ into params.yaml (what `dvc repro` reads)."""
+    """Compose conf/ into params.yaml (what `dvc repro` reads).
+
+    Example: quadtrav params terrain=small (then dvc repro)."""
     from quadtrav.config import write_params
 
     try:
@@ -39,7 +41,10 @@ def import_heightmap(
         help="metres from black to white (PNG, required); for arrays, rescale to 0..this")] = None,
     name: Annotated[str | None, typer.Option(help="map name (default: output file stem)")] = None,
 ) -> None:
-    """Turn a grayscale PNG or a numpy array into a quadtrav heightmap."""
+    """Turn a grayscale PNG or a numpy array into a quadtrav heightmap.
+
+    Example: quadtrav import-heightmap quarry.png --resolution 0.05 --height-range 2 --out
+    data/own/quarry.npz"""
     from quadtrav.terrain.importer import import_to
 
     try:
@@ -66,7 +71,10 @@ def render_trial(
     height: int = 480,
     every: Annotated[int, typer.Option(help="keep every n-th recorded sample as a frame")] = 2,
 ) -> None:
-    """Re-simulate one recorded trial and render it offscreen (EGL or OSMesa)."""
+    """Re-simulate one recorded trial and render it offscreen (EGL or OSMesa).
+
+    Example: quadtrav render-trial data/rollouts/test-002-stairs.npz --trial 3 --out
+    reports/render/stairs.gif"""
     from quadtrav.rollouts.render import select_backend
 
     try:
@@ -120,7 +128,10 @@ def traversability_map_command(
                       ] = Path("params.yaml"),
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
 ) -> None:
-    """Map a CNN's P(traversable) over a heightmap, at every lattice point and heading."""
+    """Map a CNN's P(traversable) over a heightmap, at every lattice point and heading.
+
+    Example: quadtrav traversability-map data/own/quarry.npz --checkpoint
+    data/models/improved/best.ckpt --out reports/quarry"""
     import time
 
     from quadtrav.config import load_params, section
@@ -216,7 +227,9 @@ def evaluate_heightmap(
                                            "--set rollouts.trials_per_map=4")] = None,
     progress: Annotated[bool, typer.Option(help="show progress lines and bars")] = True,
 ) -> None:
-    """Any heightmap, end to end: rollouts, labels, metrics and maps of every classifier."""
+    """Any heightmap, end to end: rollouts, labels, metrics and maps of every classifier.
+
+    Example: quadtrav evaluate-heightmap data/own/quarry.npz --out reports/heightmaps"""
     from quadtrav.evaluate.heightmap_eval import evaluate_heightmaps, summary_lines
 
     try:
@@ -266,6 +279,47 @@ def cluster(
                 time.sleep(60)
         except KeyboardInterrupt:
             typer.echo("cluster: ending the jobs")
+
+
+EXPERIMENT_KIND_TAG = "mlflow.experimentKind"
+"""The MLflow UI's experiment type: "custom_model_development" opens an experiment on its
+runs table (training curves, Compare), not on the GenAI views."""
+
+
+@app.command()
+def ui(
+    port: Annotated[int, typer.Option(help="the port the UI listens on")] = 5000,
+    experiment: Annotated[str, typer.Option(help="the experiment to open")] = "quadtrav",
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="print the address and the command, start nothing")] = False,
+) -> None:
+    """The MLflow UI on this workspace's store, opened on the pipeline's runs.
+
+    Example: quadtrav ui (what `make ui` runs), then open the address it prints."""
+    import os
+    import shutil
+
+    import mlflow
+    from mlflow.tracking import MlflowClient
+
+    from quadtrav.tracking import experiment_id_for, tracking_uri
+
+    uri = tracking_uri()
+    mlflow.set_tracking_uri(uri)
+    experiment_id = experiment_id_for(experiment)
+    MlflowClient().set_experiment_tag(experiment_id, EXPERIMENT_KIND_TAG,
+                                      "custom_model_development")
+    command = ["mlflow", "ui", "--backend-store-uri", uri, "--port", str(port)]
+    typer.echo(f"MLflow UI on {uri}: open http://127.0.0.1:{port}/#/experiments/"
+               f"{experiment_id} (the {experiment} experiment; tick two runs and press "
+               "Compare)")
+    if dry_run:
+        typer.echo(" ".join(command))
+        return
+    executable = shutil.which("mlflow")
+    if executable is None:
+        fail(QuadtravError("mlflow", "not on PATH (run `make setup`)"))
+    os.execv(executable, command)
 
 
 @app.command()
