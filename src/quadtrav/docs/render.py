@@ -205,11 +205,35 @@ def dataset(reports: Reports) -> str:
     return "\n".join(lines)
 
 
+def envelope(reports: Reports) -> str:
+    """The robot's capability envelope (``reports/robot/envelope.json``, written by
+    ``make envelope``): per panel and size, the trials that passed and fell."""
+    env = reports.json("robot/envelope.json")
+    seeds = env["config"]["seeds"]
+    flat, endurance = env["flat"], env["endurance"]
+    roll = max(run["max_roll_deg"] for run in flat["runs"])
+    pitch = max(run["max_pitch_deg"] for run in flat["runs"])
+    lines = [f"| panel | passed of {seeds} at each size (falls) |", "|---|---|",
+             f"| flat ground, {env['config']['duration_s']:g} s | "
+             f"{_pct(flat['speed_fraction'])} of command, roll up to {roll:.1f} deg, pitch "
+             f"{pitch:.1f} deg, {flat['fell']} fell; {endurance['robot_minutes']:g} "
+             f"robot-minutes: {endurance['fell']} fell |"]
+    for sweep in env["sweeps"].values():
+        cells = ", ".join(f"{row['value']:g}: {row['passed']}"
+                          + (f" ({row['fell']})" if row["fell"] else "")
+                          for row in sweep["summary"])
+        lines.append(f"| {sweep['title'].lower()} ({sweep['unit']}) | {cells} |")
+    lines.append(f"| yaw-rate tracking (±{env['config']['yaw_rate_radps']:g} rad/s) | "
+                 f"{_pct(env['yaw']['yaw_rate_fraction'])} |")
+    lines += ["", f"The model's mass: {env['config']['robot_mass_kg']:g} kg."]
+    return "\n".join(lines)
+
+
 BLOCKS: dict[str, Callable[[Reports], str]] = {
     "glance": glance, "stage-times": stage_times, "repro-time": repro_time,
     "paper-table": paper_table, "protocols": protocols, "ceiling": ceiling,
     "ablation": ablation, "navigation": navigation, "training": training,
-    "map-benchmark": map_benchmark, "dataset": dataset,
+    "map-benchmark": map_benchmark, "dataset": dataset, "envelope": envelope,
 }
 
 
