@@ -1,0 +1,115 @@
+"""README.md and docs/: rendered from the committed reports, every link resolves, every
+command shown exists."""
+
+import importlib.util
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from quadtrav.cli import app
+from quadtrav.docs.blocks import render_page
+from quadtrav.docs.render import BLOCKS, pages, render
+from quadtrav.errors import QuadtravError
+
+from .conftest import ROOT
+
+PAGES = pages(ROOT)
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+FENCE = re.compile(r"^```(?:bash)?\n(.*?)^```", re.DOTALL | re.MULTILINE)
+
+
+def test_committed_pages_are_what_the_renderer_makes_of_the_committed_reports():
+    made = render(ROOT)
+    stale = [str(page.relative_to(ROOT)) for page, text in made.items()
+             if page.read_text() != text]
+    assert not stale, f"run `quadtrav docs`: {stale} differ from what reports/ renders"
+
+
+def test_every_block_name_is_known_and_rendered_somewhere():
+    used = {name for page in PAGES for name in re.findall(r"<!-- reports:([a-z0-9-]+) -->",
+                                                          page.read_text())}
+    assert used <= set(BLOCKS)
+    assert {"glance", "repro-time", "stage-times"} <= used
+
+
+def test_a_block_is_filled_and_the_text_around_it_kept():
+    page = "before\n<!-- reports:x -->\nold\n<!-- /reports -->\nafter\n"
+    assert render_page(page, lambda name: f"new {name}", "page.md") == \
+        "before\n<!-- reports:x -->\nnew x\n<!-- /reports -->\nafter\n"
+
+
+def test_an_unclosed_block_names_the_page():
+    with pytest.raises(QuadtravError, match=r"page\.md: a `<!-- reports:NAME -->` block"):
+        render_page("<!-- reports:x -->\nno end\n", lambda name: "", "page.md")
+
+
+def test_readme_is_a_page_a_newcomer_reads_in_five_minutes():
+    assert len((ROOT / "README.md").read_text()) <= 12_000
+
+
+def slug(heading: str) -> str:
+    """GitHub's anchor of a heading."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower().replace("`", ""))
+    return text.replace(" ", "-")
+
+
+def anchors(page: Path) -> set[str]:
+    text = FENCE.sub("", page.read_text())
+    return {slug(line.lstrip("#")) for line in text.splitlines() if line.startswith("#")}
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_link_resolves_to_a_file_and_heading_of_the_repo(page):
+    broken = []
+    for target in LINK.findall(FENCE.sub("", page.read_text())):
+        if re.match(r"[a-z]+:", target):
+            continue  # https:, mailto:
+        path, _, anchor = target.partition("#")
+        where = (page.parent / path).resolve() if path else page
+        if not where.exists():
+            broken.append(f"{target} (no file)")
+        elif anchor and where.suffix == ".md" and anchor not in anchors(where):
+            broken.append(f"{target} (no heading)")
+    assert not broken, f"{page.relative_to(ROOT)}: {broken}"
+
+
+def commands() -> list[list[str]]:
+    found = []
+    for block in FENCE.findall((ROOT / "README.md").read_text()):
+        for line in block.replace("\\\n", " ").splitlines():
+            line = line.split("#", 1)[0].strip()
+            for part in filter(None, (p.strip() for p in line.split("&&"))):
+                words = shlex.split(part)
+                while words and "=" in words[0]:  # VAR=value before the command
+                    words = words[1:]
+                if words and words[0] in {"make", "quadtrav", "python", "dvc", "dask"}:
+                    found.append(words)
+    return found
+
+
+def test_every_command_in_the_readme_is_real():
+    made_targets = set(re.findall(r"^([a-z][\w-]*):", (ROOT / "Makefile").read_text(),
+                                  re.MULTILINE))
+    quadtrav = {command.name or command.callback.__name__.replace("_", "-")
+                for command in app.registered_commands}
+    checked = set()
+    for words in commands():
+        tool, sub = words[0], words[1]
+        if tool == "make":
+            assert sub in made_targets, f"no make target {sub!r}"
+        elif tool == "quadtrav":
+            assert sub in quadtrav, f"no quadtrav command {sub!r}"
+            assert CliRunner().invoke(app, [sub, "--help"]).exit_code == 0
+        elif tool == "python":
+            assert sub == "-m" and importlib.util.find_spec(words[2]), words
+        elif (tool, sub) not in checked:  # dvc, dask: the subcommand exists
+            checked.add((tool, sub))
+            executable = Path(sys.executable).parent / tool
+            result = subprocess.run([str(executable), sub, "--help"], capture_output=True)
+            assert result.returncode == 0, f"`{tool} {sub}` is not a command"
+    assert len(commands()) >= 10
