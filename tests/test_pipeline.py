@@ -60,7 +60,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     first = dvc("repro")
     stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved", "experiment",
               "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "calibrate", "maps",
-              "protocols", "ceiling", "compare", "navigate")
+              "protocols", "ceiling", "compare", "navigate", "summary")
     for stage in stages:
         assert f"Running stage '{stage}'" in first, stage
     for model in ("baseline", "improved"):
@@ -88,6 +88,10 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
         assert workspace[f"reports/{name}.json"]["data"], name
     navigation = workspace["reports/navigation.json"]["data"]
     assert set(navigation["sources"]) == {"none", "geometric", "baseline", "improved"}
+    summary = workspace["reports/summary.json"]["data"]
+    assert summary["models"]["improved"]["test_accuracy"] == \
+        workspace["reports/metrics/improved.json"]["data"]["accuracy"]
+    assert (repo_copy / "reports/summary.png").is_file()
 
     # the confusion data renders with DVC's confusion template
     html = repo_copy / "dvc_plots" / "index.html"
@@ -101,7 +105,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     # the experiment follows the ablation grid too: it reuses a cell's seed trained from its
     # own config (quadtrav.experiment.run.ablation_seed_for)
     for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare",
-                  "navigate", "experiment", "protocols", "ceiling"):
+                  "navigate", "experiment", "protocols", "ceiling", "summary"):
         assert f"Running stage '{stage}'" in second, stage
     for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny"):
         assert f"Running stage '{stage}'" not in second, stage
