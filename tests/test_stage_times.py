@@ -79,3 +79,20 @@ def test_command_prints_the_table_or_one_error(isolated_mlflow, runs):
     assert bad.exit_code != 0 and "not an ISO time" in bad.output
     none = CliRunner().invoke(app, ["stage-times", "--experiment", "never-made"])
     assert none.exit_code != 0 and "no MLflow experiment 'never-made'" in none.output
+
+
+def test_a_stage_run_holding_its_trainings_runs_counts_their_time_once():
+    from types import SimpleNamespace
+
+    def run(start_s: int, end_s: int, **tags: str) -> SimpleNamespace:
+        return SimpleNamespace(data=SimpleNamespace(tags=tags), info=SimpleNamespace(
+            start_time=start_s * 1000, end_time=end_s * 1000))
+
+    runs = [run(0, 10, stage="terrain"),
+            run(100, 700, stage="protocols"),  # the stage's run spans its trainings
+            run(110, 300, stage="train", protocol_split="patches"),
+            run(300, 650, stage="train", protocol_split="terrains"),
+            run(800, 900, stage="protocols")]  # a gap, then more of the stage
+    (_, protocols) = stage_times(runs)
+    assert protocols.stage == "protocols" and protocols.runs == 4
+    assert protocols.busy_ms == 700_000  # 600 s + 100 s, not 600 + 190 + 350 + 100

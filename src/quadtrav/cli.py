@@ -360,6 +360,8 @@ def stage_times(
                        "the docs' table is rendered from)")] = None,
     note: Annotated[str, typer.Option(
         help="with --json: how the run was made, e.g. 'from scratch, idle machine'")] = "",
+    commit: Annotated[str | None, typer.Option(
+        help="with --json: the commit the runs ran (default: the checked-out one)")] = None,
 ) -> None:
     """Each stage's wall time in the latest `dvc repro`, read from the MLflow runs.
 
@@ -387,7 +389,7 @@ def stage_times(
         fail(error)
     typer.echo(table(rows, grouped=not cells))
     if json_out is not None:
-        write_json(json_out, to_json(rows, git_commit(), note))
+        write_json(json_out, to_json(rows, commit or git_commit(), note))
         typer.echo(f"wrote {json_out}")
 
 

@@ -36,7 +36,8 @@ class StageTime:
     started_ms: int
     ended_ms: int
     busy_ms: int
-    """The runs' durations summed (the span when they ran one after another)."""
+    """How long at least one of the runs ran (their durations summed when they ran one after
+    another; a run inside another counts once)."""
 
     @property
     def span_s(self) -> float:
@@ -92,9 +93,23 @@ def stage_times(runs: list[Any], since_ms: int | None = None) -> list[StageTime]
             grouped.setdefault(stage, []).append(info)
     rows = [StageTime(stage, len(infos), min(i.start_time for i in infos),
                       max(i.end_time for i in infos),
-                      sum(i.end_time - i.start_time for i in infos))
+                      _covered([(i.start_time, i.end_time) for i in infos]))
             for stage, infos in grouped.items()]
     return sorted(rows, key=lambda row: row.started_ms)
+
+
+def _covered(spans: list[tuple[int, int]]) -> int:
+    """How long at least one of the spans ran: a stage whose run holds its trainings' runs
+    (``protocols``) counts that time once."""
+    covered, reach = 0, None
+    for start, end in sorted(spans):
+        if reach is None or start > reach:
+            covered += end - start
+            reach = end
+        elif end > reach:
+            covered += end - reach
+            reach = end
+    return covered
 
 
 def _minutes(seconds: float) -> str:
