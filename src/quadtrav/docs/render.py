@@ -93,8 +93,11 @@ def glance(reports: Reports) -> str:
     nav = summary["navigation"]
     names = {"none": "goal only", "geometric": "geometric filters", "baseline": "baseline CNN",
              "improved": "improved CNN"}
-    rates = ", ".join(f"{names.get(source, source)} **{_pct(entry['success_rate'], 0)}**"
-                      for source, entry in nav["sources"].items())
+    order = [s for s in names if s in nav["sources"]] + \
+        [s for s in nav["sources"] if s not in names]
+    rates = ", ".join(f"{names.get(source, source)} "
+                      f"**{_pct(nav['sources'][source]['success_rate'], 0)}**"
+                      for source in order)
     lines += ["", f"Always answering 'traversable' scores {_pct(summary['majority_accuracy'])} "
                   f"on the test set; the label ceiling "
                   f"{_pct(ceiling['test'])} {_interval(ceiling['test_interval'])} is the best "
