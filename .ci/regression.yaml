@@ -1,4 +1,4 @@
-# The CI regression check's policy (python -m quadtrav.regression; README, "CI regression
+# The CI regression check's policy (python -m quadtrav.regression; docs/reproducibility.md, "CI regression
 # check"). Written by people only: `--update` rewrites .ci/reference_metrics.json, never this.
 #
 # kind no_drop: the measured value may fall at most `tolerance` below its committed reference

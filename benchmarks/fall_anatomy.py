@@ -1,5 +1,5 @@
 """How the walks of a set end in falls, from the committed rollouts: the figures behind
-"where d comes from" in the README (Dataset).
+"where d comes from" in docs/labels.md (Label repeatability).
 
     python benchmarks/fall_anatomy.py            # test
     python benchmarks/fall_anatomy.py --set val

@@ -50,7 +50,7 @@ hydra:
     header: |-
       ${hydra.help.app_name}: train and score the experiment's model (the top-level model
       with the top-level optimizer, under the experiment budget) on data/datasets/, for one
-      run or, with -m, a sweep (README: Experiments). With --model NAME it is instead the
+      run or, with -m, a sweep (docs/experiments.md). With --model NAME it is instead the
       pipeline's train stage, which reads params.yaml (--model NAME --help).
     footer: |-
       Examples:
