@@ -112,7 +112,8 @@ def _covered(spans: list[tuple[int, int]]) -> int:
     return covered
 
 
-def _minutes(seconds: float) -> str:
+def minutes(seconds: float) -> str:
+    """Seconds as the tables print them: seconds under 90 s, else minutes."""
     return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.1f} min"
 
 
@@ -128,12 +129,12 @@ def table(rows: list[StageTime], grouped: bool = True) -> str:
             rows = sorted([row for row in rows if row not in cells] + [merged],
                           key=lambda row: row.started_ms)
     lines = ["| stage | runs | wall time |", "|---|---|---|"]
-    lines += [f"| {row.stage} | {row.runs} | {_minutes(row.busy_ms / 1000)} |" for row in rows]
+    lines += [f"| {row.stage} | {row.runs} | {minutes(row.busy_ms / 1000)} |" for row in rows]
     if rows:
         span = (max(r.ended_ms for r in rows) - min(r.started_ms for r in rows)) / 1000
         busy = sum(r.busy_ms for r in rows) / 1000
-        lines.append(f"| all | {sum(r.runs for r in rows)} | {_minutes(busy)} in stages, "
-                     f"{_minutes(span)} first start to last end |")
+        lines.append(f"| all | {sum(r.runs for r in rows)} | {minutes(busy)} in stages, "
+                     f"{minutes(span)} first start to last end |")
     return "\n".join(lines)
 
 

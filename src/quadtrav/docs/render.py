@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from quadtrav.errors import QuadtravError
+from quadtrav.stage_times import minutes as _minutes
 
 REPORTS_DIR = Path("reports")
 PAGES = ("README.md", "docs")
@@ -29,10 +30,6 @@ def _pct(value: float, digits: int = 1) -> str:
 
 def _interval(pair: list[float]) -> str:
     return f"[{_pct(pair[0])}, {_pct(pair[1])}]"
-
-
-def _minutes(seconds: float) -> str:
-    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.1f} min"
 
 
 class Reports:
