@@ -60,9 +60,10 @@ def summarise(reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
     ceiling = _need(_read(ceiling_file), ceiling_file, "sets", "test")
     navigation = _read(navigation_file)
     models: dict[str, Any] = {}
+    metrics_of: dict[str, dict[str, Any]] = {}
     for model in MODELS:
         metrics_file = reports_dir / "metrics" / f"{model}.json"
-        metrics = _read(metrics_file)
+        metrics = metrics_of[model] = _read(metrics_file)
         setup = _need(protocols, protocols_file, "setups", model)
         probe = _need(ceiling, ceiling_file, "classifiers", model)
         models[model] = {
@@ -85,7 +86,7 @@ def summarise(reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
     sources = _need(navigation, navigation_file, "sources")
     return {
         "models": models,
-        "majority_accuracy": _need(_read(reports_dir / "metrics" / "improved.json"),
+        "majority_accuracy": _need(metrics_of["improved"],
                                    reports_dir / "metrics" / "improved.json",
                                    "traversable_share"),
         "label_ceiling": {"test": ceiling["ceiling"],
