@@ -35,3 +35,10 @@ progress_bar: true
 # (on the success fraction p of the repeated walks over each patch, dataset files' "p").
 # Accuracy is always measured against the hard label.
 target: hard
+# Left-right mirror augmentation: each training patch mirrored across the heading axis with
+# probability 1/2 (the robot and its trot are symmetric; docs/results.md, "The classifier
+# study"). Off is the paper's setting.
+mirror: false
+# The learning rate: constant (the paper's setting) or cosine, annealed to zero over the
+# run's whole sample budget.
+schedule: constant

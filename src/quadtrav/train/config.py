@@ -25,6 +25,7 @@ PADDINGS = ("valid", "same")
 POOLINGS = ("each", "last", "none")
 ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
 TARGETS = ("hard", "soft")
+SCHEDULES = ("constant", "cosine")
 
 
 @dataclass
@@ -125,6 +126,13 @@ class TrainConfig:
     """'hard': cross-entropy on the hard label (the paper's setting); 'soft': on the share
     of the walks over the patch that got through (``rollouts.repeats`` > 1 gives more than
     one walk per patch). Accuracy is measured against the hard label either way."""
+    mirror: bool = False
+    """Mirror each training patch across the heading axis with probability 1/2 (its rows
+    reversed: the robot and its trot are left-right symmetric, so the mirrored patch is a
+    valid example with the same label). Validation patches are never mirrored."""
+    schedule: str = "constant"
+    """The learning rate over the run: 'constant', or 'cosine' (annealed to zero over the
+    run's whole budget of optimizer steps, early stopping or not)."""
 
     def samples_per_epoch(self, train_samples: int) -> int:
         return self.epoch_samples or train_samples
@@ -179,6 +187,9 @@ def train_config(cfg: DictConfig, where: str | Path = "params.yaml") -> TrainCon
             raise QuadtravError(f"{where}: train.{field_name}", "must not be negative")
     if train.target not in TARGETS:
         raise QuadtravError(f"{where}: train.target", f"must be one of {', '.join(TARGETS)}")
+    if train.schedule not in SCHEDULES:
+        raise QuadtravError(f"{where}: train.schedule",
+                            f"must be one of {', '.join(SCHEDULES)}")
     if train.accelerator not in ACCELERATORS:
         raise QuadtravError(f"{where}: train.accelerator",
                             f"must be one of {', '.join(ACCELERATORS)}")

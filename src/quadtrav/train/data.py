@@ -35,15 +35,17 @@ class PatchDataModule(L.LightningDataModule):
     ``train`` and ``val`` are file paths (loaded and checked in :meth:`setup`) or sets
     already loaded with :func:`load_patches`. With ``target="soft"`` batches carry each
     patch's success fraction p as a third tensor (see :mod:`quadtrav.train.module`).
+    With ``mirror``, half the training patches, drawn afresh each batch, are mirrored
+    across the heading axis (:class:`~quadtrav.train.patches.PatchBatches`).
     """
 
     def __init__(self, train: str | Path | PatchTensors, val: str | Path | PatchTensors,
                  batch_size: int, seed: int, patch_size: int | None = None,
                  num_workers: int = 0, pin_memory: bool = False,
                  size_key: str = "patch_size", epoch_samples: int = 0,
-                 target: str = "hard"):
+                 target: str = "hard", mirror: bool = False):
         super().__init__()
-        self.epoch_samples = epoch_samples
+        self.epoch_samples, self.mirror = epoch_samples, mirror
         self.soft = target == "soft"
         self._sources = (train, val)
         self.batch_size, self.seed = batch_size, seed
@@ -52,6 +54,7 @@ class PatchDataModule(L.LightningDataModule):
         self.train: PatchTensors | None = None
         self.val: PatchTensors | None = None
         self._generator: torch.Generator | None = None
+        self._mirror_generator: torch.Generator | None = None
 
     def setup(self, stage: str | None = None) -> None:
         """Load both sets (once; later calls do nothing)."""
@@ -62,21 +65,26 @@ class PatchDataModule(L.LightningDataModule):
                 for source in self._sources
             )
             self._generator = torch.Generator().manual_seed(self.seed)
+            # its own stream: mirroring on or off leaves the shuffle the same
+            self._mirror_generator = torch.Generator().manual_seed(self.seed + 1)
 
     def train_dataloader(self) -> DataLoader:
         assert self.train is not None, "call setup() first"
         sampler = RandomSampler(range(len(self.train)), generator=self._generator,
                                 num_samples=self.epoch_samples or None)
-        return self._loader(self.train, BatchSampler(sampler, self.batch_size, drop_last=False))
+        return self._loader(self.train, BatchSampler(sampler, self.batch_size, drop_last=False),
+                            self._mirror_generator if self.mirror else None)
 
     def val_dataloader(self) -> DataLoader:
         assert self.val is not None, "call setup() first"
         sampler = SequentialSampler(range(len(self.val)))
         return self._loader(self.val, BatchSampler(sampler, self.batch_size, drop_last=False))
 
-    def _loader(self, data: PatchTensors, sampler: BatchSampler) -> DataLoader:
+    def _loader(self, data: PatchTensors, sampler: BatchSampler,
+                mirror: torch.Generator | None = None) -> DataLoader:
         # batch_size=None: the sampler yields whole index lists and PatchBatches gathers
         # each batch in one indexing call, instead of collating samples one by one.
-        return DataLoader(PatchBatches(data, self.soft), sampler=sampler, batch_size=None,
+        return DataLoader(PatchBatches(data, self.soft, mirror), sampler=sampler,
+                          batch_size=None,
                           num_workers=self.num_workers, pin_memory=self.pin_memory,
                           persistent_workers=self.num_workers > 0)

@@ -39,10 +39,14 @@ def make_optimizer(parameters: Iterable[torch.nn.Parameter],
 
 
 class TraversabilityModule(L.LightningModule):
-    def __init__(self, net: TraversabilityCNN, optimizer: OptimizerConfig):
+    """``schedule``: the learning rate is ``constant``, or ``cosine``-annealed to zero over
+    the trainer's whole budget of optimizer steps (``train.schedule``)."""
+
+    def __init__(self, net: TraversabilityCNN, optimizer: OptimizerConfig,
+                 schedule: str = "constant"):
         super().__init__()
         self.net = net
-        self.optimizer_cfg = optimizer
+        self.optimizer_cfg, self.schedule = optimizer, schedule
         # per split: [sum of losses, correct predictions, samples]
         self._sums: dict[str, torch.Tensor] = {}
 
@@ -108,5 +112,13 @@ class TraversabilityModule(L.LightningModule):
         loss_sum, correct, n = sums.tolist()
         return loss_sum / n, correct / n
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return make_optimizer(self.parameters(), self.optimizer_cfg)
+    def configure_optimizers(self):
+        optimizer = make_optimizer(self.parameters(), self.optimizer_cfg)
+        if self.schedule == "constant":
+            return optimizer
+        if self.schedule != "cosine":
+            raise ValueError(f"unknown learning-rate schedule {self.schedule!r}")
+        steps = max(1, int(self.trainer.estimated_stepping_batches))
+        cosine = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=steps)
+        return {"optimizer": optimizer,
+                "lr_scheduler": {"scheduler": cosine, "interval": "step"}}

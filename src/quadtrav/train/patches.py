@@ -25,6 +25,9 @@ class PatchTensors:
     labels: torch.Tensor
     path: Path
     p: torch.Tensor | None = None
+    geometry: dict | None = None
+    """The patch geometry the patches were cut with (the file's ``meta["patch"]``: size,
+    side_m, ahead_m), recorded in the checkpoints trained on them."""
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -68,18 +71,30 @@ def patch_tensors(patch_set: PatchSet, path: str | Path, patch_size: int | None 
         raise QuadtravError(path, f"all {len(labels)} labels are {kind}: a classifier needs "
                                   "both classes")
     p = np.asarray(patch_set.p, dtype=np.float32)  # PatchSet.load checked it is in [0, 1]
+    geometry = patch_set.meta.get("patch")
     return PatchTensors(torch.from_numpy(patches), torch.from_numpy(labels), path,
-                        torch.from_numpy(p))
+                        torch.from_numpy(p), dict(geometry) if geometry else None)
+
+
+def mirrored(patches: torch.Tensor) -> torch.Tensor:
+    """Patches mirrored across the robot's heading axis: rows are the lateral offset v
+    (:mod:`quadtrav.dataset.patches`), so the mirror image reverses them; columns (ahead)
+    and the ground height under the robot are unchanged."""
+    return torch.flip(patches, dims=(-2,))
 
 
 class PatchBatches(torch.utils.data.Dataset):
     """Indexed by a list of sample indices (from a BatchSampler): one float32 batch of
-    patches and their hard labels, and with ``soft`` their success fractions p too."""
+    patches and their hard labels, and with ``soft`` their success fractions p too.
 
-    def __init__(self, data: PatchTensors, soft: bool = False):
+    With a ``mirror`` generator, each patch of a batch is :func:`mirrored` with probability
+    1/2, drawn from that generator (so a seed gives the same batches); labels and p stay."""
+
+    def __init__(self, data: PatchTensors, soft: bool = False,
+                 mirror: torch.Generator | None = None):
         if soft and data.p is None:
             raise ValueError(f"{data.path}: soft targets need the patches' success fractions")
-        self.data, self.soft = data, soft
+        self.data, self.soft, self.mirror = data, soft, mirror
 
     def __len__(self) -> int:
         return len(self.data)
@@ -87,6 +102,9 @@ class PatchBatches(torch.utils.data.Dataset):
     def __getitem__(self, indices: list[int]) -> tuple[torch.Tensor, ...]:
         index = torch.as_tensor(indices)
         patches = self.data.patches[index].to(torch.float32).unsqueeze(1)
+        if self.mirror is not None:
+            flip = torch.rand(len(index), generator=self.mirror) < 0.5
+            patches[flip] = mirrored(patches[flip])
         if self.soft:
             assert self.data.p is not None
             return patches, self.data.labels[index], self.data.p[index]
