@@ -141,16 +141,13 @@ def traversability_map_command(
 
     try:
         heightmap = Heightmap.load(heightmap_file)
-        from quadtrav.evaluate.classifiers import CNNClassifier
+        from quadtrav.evaluate.classifiers import CNNClassifier, check_geometry
         from quadtrav.maps.compute import traversability_map
         from quadtrav.maps.figure import map_figure
 
         classifier = CNNClassifier.from_checkpoint(checkpoint)
         patch_cfg = section(load_params(params), "dataset", DatasetConfig, params).patch
-        if classifier.patch_size != patch_cfg.size:
-            raise QuadtravError(checkpoint, f"takes {classifier.patch_size} x "
-                                f"{classifier.patch_size} patches, but the patch geometry "
-                                f"({params}: dataset.patch.size) has {patch_cfg.size}")
+        check_geometry(classifier, patch_cfg, checkpoint, f"{params}: dataset.patch")
         truth = _map_truth(heightmap, heightmap_file, dataset, rollouts, flat_advancement_m,
                            params)
         started = time.perf_counter()

@@ -83,6 +83,24 @@ class CNNClassifier:
         return out
 
 
+def check_geometry(classifier: CNNClassifier, patch: PatchConfig, path: str | Path,
+                   key: str = "dataset.patch") -> None:
+    """Refuse a CNN trained on patches of another geometry than ``patch`` (``key`` names
+    where that geometry is configured): one error naming both geometries. A checkpoint
+    that did not record its training geometry is checked for its input size only."""
+    wanted = {"size": patch.size, "side_m": patch.side_m, "ahead_m": patch.ahead_m}
+    stored = (classifier.info or {}).get("patch") or {"size": classifier.patch_size}
+    differs = [name for name in wanted if name in stored
+               and not math.isclose(float(stored[name]), float(wanted[name]), rel_tol=1e-9)]
+    if differs:
+        def geometry(values: dict[str, Any]) -> str:
+            return ", ".join(f"{name} {values[name]:g}" for name in wanted if name in values)
+
+        raise QuadtravError(path, f"trained on patches of {geometry(stored)}, but {key} is "
+                                  f"{geometry(wanted)}: a CNN reads only the patch geometry "
+                                  "it was trained on")
+
+
 def classifier_files(names: list[str], models_dir: Path, eval_dir: Path) -> dict[str, Path]:
     """The file each classifier is loaded from (what its maps depend on)."""
     from quadtrav.evaluate.stage import GEOMETRIC
@@ -101,7 +119,7 @@ def load_classifier(name: str, path: Path, patch: PatchConfig) -> Any:
     from quadtrav.evaluate.stage import GEOMETRIC, load_cnn
 
     if name != GEOMETRIC:
-        return load_cnn(path, name, patch.size)
+        return load_cnn(path, name, patch)
     from quadtrav.evaluate.geometric import GeometricClassifier
 
     classifier = GeometricClassifier.from_dict(json.loads(path.read_text()))

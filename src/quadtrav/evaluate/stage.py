@@ -70,17 +70,14 @@ def load_set(path: Path) -> PatchSet:
     return patch_set
 
 
-def load_cnn(checkpoint: Path, name: str, patch_size: int) -> Any:
-    """A trained model as a classifier, checked against the dataset's patch size."""
-    from quadtrav.evaluate.classifiers import CNNClassifier
+def load_cnn(checkpoint: Path, name: str, patch: PatchConfig) -> Any:
+    """A trained model as a classifier, checked against the dataset's patch geometry."""
+    from quadtrav.evaluate.classifiers import CNNClassifier, check_geometry
 
     if not checkpoint.is_file():
         raise QuadtravError(checkpoint, f"no checkpoint (run `dvc repro train@{name}`)")
     classifier = CNNClassifier.from_checkpoint(checkpoint, name=name)
-    if classifier.patch_size != patch_size:
-        raise QuadtravError(checkpoint, f"takes {classifier.patch_size} x "
-                                        f"{classifier.patch_size} patches, but dataset.patch."
-                                        f"size is {patch_size}")
+    check_geometry(classifier, patch, checkpoint)
     return classifier
 
 
@@ -95,7 +92,7 @@ def classifiers(cfg: EvaluateConfig, patch: PatchConfig, data_dir: Path, models_
           flush=True)
     geometric = fit_geometric(fit_set.patches, fit_set.label,
                               spacing_m=patch.side_m / patch.size, name=GEOMETRIC)
-    return [geometric, *(load_cnn(models_dir / model / "best.ckpt", model, patch.size)
+    return [geometric, *(load_cnn(models_dir / model / "best.ckpt", model, patch)
                          for model in cfg.models)]
 
 

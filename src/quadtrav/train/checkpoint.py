@@ -8,7 +8,8 @@ A checkpoint is a plain dict of tensors and primitives, written atomically with
   network (``ModelConfig.architecture()``);
 - ``state_dict``: the network's weights and batchnorm statistics;
 - ``info``: model name, optimizer, seed, training set, best epoch and its validation
-  accuracy.
+  accuracy, and ``patch``: the patch geometry of its training set (``dataset.patch``:
+  size, side_m, ahead_m; None if the training set's file did not record it).
 
 :func:`load_checkpoint` rebuilds the CNN and, given a model config, first checks that the
 checkpoint was trained with that architecture, so evaluating a checkpoint against a config

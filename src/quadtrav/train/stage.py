@@ -127,8 +127,8 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
     print(f"train {model}: config from {source}; {n_train} training patches "
           f"({cfg.train_set}, {train_data.traversable_share:.0%} traversable), "
           f"{n_val} validation ({train.val_set}); up to {epochs} epochs of {per_epoch}, "
-          f"optimizer {cfg.optimizer.name}, {train.target} targets, seed {train.seed}",
-          flush=True)
+          f"optimizer {cfg.optimizer.name} ({train.schedule} rate), {train.target} targets"
+          f"{', mirrored' if train.mirror else ''}, seed {train.seed}", flush=True)
 
     import lightning as L
     from lightning.pytorch.callbacks import EarlyStopping
@@ -143,10 +143,11 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
     use_cuda = torch.cuda.is_available() and train.accelerator in ("auto", "gpu", "cuda")
     datamodule = PatchDataModule(train_data, val_data, train.batch_size, train.seed,
                                  num_workers=train.num_workers, pin_memory=use_cuda,
-                                 epoch_samples=train.epoch_samples, target=train.target)
+                                 epoch_samples=train.epoch_samples, target=train.target,
+                                 mirror=train.mirror)
     L.seed_everything(train.seed, workers=True, verbose=False)
     net = build_cnn(cfg.architecture())
-    module = TraversabilityModule(net, cfg.optimizer)
+    module = TraversabilityModule(net, cfg.optimizer, train.schedule)
     recorder = EpochRecorder(epochs)
 
     resolved = OmegaConf.to_container(loaded, resolve=True)
@@ -189,7 +190,7 @@ def train_model(loaded: DictConfig, model: str, where: str | Path, source: str, 
         checkpoint = save_checkpoint(models_dir / name / "best.ckpt", net, best["state_dict"], {
             "model": model, "optimizer": cfg.optimizer.name, "seed": train.seed,
             "train_set": cfg.train_set, "val_set": train.val_set, "epoch": best["epoch"],
-            "val_acc": best["val_acc"],
+            "val_acc": best["val_acc"], "patch": train_data.geometry,
         })
         metrics = {
             "best_val_acc": round(best["val_acc"], 6),
