@@ -189,7 +189,7 @@ models:
     zero_sum_first_layer: true
 train: {seed: 0, max_samples: 1750000, epoch_samples: 0, max_epochs: 100, patience: 2,
   batch_size: 256, val_set: val, num_workers: 0, accelerator: auto, deterministic: true,
-  num_threads: 2, progress_bar: true, target: hard}
+  num_threads: 2, progress_bar: true, target: hard, mirror: false, schedule: constant}
 optimizers:
   adam:
     name: adam
@@ -211,6 +211,28 @@ ablation:
     improved-train60-adam: {model: improved, train_set: train60, optimizer: adam}
     baseline-train12-adam: {model: baseline, train_set: train12, optimizer: adam}
     improved-train60-adadelta: {model: improved, train_set: train60, optimizer: adadelta}
+study:
+  seeds: [0, 1, 2]
+  max_samples: 200000
+  epoch_samples: 100000
+  patience: 2
+  setups:
+    baseline: {model: baseline, train_set: train12, optimizer: adadelta}
+    improved: {model: improved, train_set: train60, optimizer: adam}
+  reference: paper
+  levers:
+    paper:
+      about: the paper's recipe on the default patch
+      patch: {size: 32, side_m: 1.6, ahead_m: 0.3}
+    mirror: {about: left-right mirror augmentation, mirror: true}
+    soft: {about: soft targets (the walks' success fraction p), target: soft}
+    cosine-decay: {about: cosine learning rate and weight decay 1e-4, schedule: cosine,
+      weight_decay: 0.0001}
+    ahead-1.9m:
+      about: the patch reaching 1.9 m ahead, resized to 32 x 32
+      patch: {size: 32, side_m: 2.4, ahead_m: 0.7}
+  test_set: test
+  threshold: 0.5
 protocols:
   setups: {baseline: baseline-train12-adadelta, improved: improved-train60-adam}
   protocols: [terrains, trajectories, patches, patches_test_as_val]

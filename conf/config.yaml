@@ -14,6 +14,7 @@ defaults:
   - optimizer@optimizers.adadelta: adadelta  # ablation's optimizer swaps
   - optimizer@optimizers.sgd: sgd
   - ablation: default
+  - study: default
   - protocols: default
   - evaluate: default
   - calibration: default

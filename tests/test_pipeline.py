@@ -47,6 +47,10 @@ def tiny_pipeline_params(root: Path) -> str:
     cfg.protocols.bootstrap = 20
     cfg.ceiling.merge_with({"sets": ["test"], "poses": 8, "repeats": 2, "bootstrap": 20,
                             "workers": 1})
+    cfg.study.merge_with({"seeds": [0], "max_samples": 1000, "epoch_samples": 500})
+    cfg.study.setups.baseline.train_set = "train60"  # as the cells: train12 may be one class
+    cfg.study.levers = OmegaConf.create({"paper": cfg.study.levers.paper,
+                                         "ahead-1.9m": cfg.study.levers["ahead-1.9m"]})
     return params_text(cfg)
 
 
@@ -60,7 +64,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     first = dvc("repro")
     stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved", "experiment",
               "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "calibrate", "maps",
-              "protocols", "ceiling", "compare", "navigate", "summary")
+              "protocols", "ceiling", "compare", "navigate", "summary", "study")
     for stage in stages:
         assert f"Running stage '{stage}'" in first, stage
     for model in ("baseline", "improved"):
@@ -92,6 +96,9 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     assert summary["models"]["improved"]["test_accuracy"] == \
         workspace["reports/metrics/improved.json"]["data"]["accuracy"]
     assert (repo_copy / "reports/summary.png").is_file()
+    study = workspace["reports/study.json"]["data"]
+    assert set(study["levers"]) == {"paper", "ahead-1.9m"}
+    assert (repo_copy / "reports/study/ahead-1.9m.png").is_file()
 
     # the confusion data renders with DVC's confusion template
     html = repo_copy / "dvc_plots" / "index.html"
@@ -105,7 +112,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     # the experiment follows the ablation grid too: it reuses a cell's seed trained from its
     # own config (quadtrav.experiment.run.ablation_seed_for)
     for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare",
-                  "navigate", "experiment", "protocols", "ceiling", "summary"):
+                  "navigate", "experiment", "protocols", "ceiling", "summary", "study"):
         assert f"Running stage '{stage}'" in second, stage
     for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny"):
         assert f"Running stage '{stage}'" not in second, stage

@@ -10,6 +10,7 @@ defaults:
   - override /terrain: small        # 6 x 6 m maps at 0.1 m (61 x 61 heights): ~10x fewer
                                     # hfield cells than the default maps, faster physics
   - override /ablation: ci          # two cells, one seed (a merge could not drop cells)
+  - override /study: ci             # three levers, one seed
   - _self_
 
 terrain:

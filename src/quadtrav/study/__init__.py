@@ -1,0 +1,1 @@
+"""The classifier study (the ``study`` stage): what the patch shows and how the CNN learns."""

@@ -1,0 +1,3 @@
+from quadtrav.study.stage import main
+
+main()
