@@ -117,3 +117,29 @@ def test_planning_writes_nothing(default, tmp_path: Path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     plan(default)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_scaling_sets_are_prefixes_of_one_another():
+    sets = plan(section(compose(["+profile=scaling"]), "terrain", TerrainConfig))
+    sizes = {"train12": 12, "train30": 30, "train60": 60, "train120": 120, "train240": 240}
+    assert {name: len(sets[name]) for name in sizes} == sizes
+    order = sorted(sizes, key=sizes.get)
+    for small, large in zip(order, order[1:], strict=False):
+        assert sets[small] == sets[large][: sizes[small]], (small, large)
+    # the extension continues train60's sequence: new maps, new seeds, every family dealt
+    extra = sets["train240"][60:]
+    assert not {m.seed for m in extra} & {m.seed for m in sets["train60"]}
+    assert {m.family for m in extra} == {m.family for m in sets["train60"]}
+    assert len({m.name for m in sets["train240"]}) == 240
+    # the default sets are unchanged by the profile
+    assert sets["train60"] == plan(section(compose(), "terrain", TerrainConfig))["train60"]
+
+
+@pytest.mark.parametrize(("spec", "problem"), [
+    (SetConfig(maps=3, seed=1, subset_of="train60"), "exactly one of seed, subset_of"),
+    (SetConfig(maps=30, extends="train12"), "not a set with its own seed"),
+    (SetConfig(maps=30, extends="train60"), "fewer maps than 'train60'"),
+])
+def test_a_bad_extension_is_named(default, spec, problem):
+    message = bad(default, sets={**default.sets, "extra": spec})
+    assert "terrain.sets.extra" in message and problem in message

@@ -5,7 +5,10 @@ round-robin, so every family appears in any set with at least as many maps as fa
 each family's difficulties follow a randomly shifted van der Corput sequence, so any prefix
 of a set covers the difficulty range evenly. That makes ``train12`` (``subset_of:
 train60``) a fair sample of train60, and ``val``/``test`` (their own seeds) draws from the
-same families and difficulties as train60 without sharing a single map with it.
+same families and difficulties as train60 without sharing a single map with it. A set that
+``extends`` another continues that set's sequence past its end (``train240`` is train60's
+60 maps and 180 more drawn the same way), so train12, train60 and train240, and any subset
+of the extension, are prefixes of one another and share their maps' rollouts.
 """
 
 from __future__ import annotations
@@ -30,6 +33,9 @@ class SetConfig:
     """Seed of the set's own maps; leave unset for a subset."""
     subset_of: str | None = None
     """Take the first ``maps`` maps of this other set instead of drawing new ones."""
+    extends: str | None = None
+    """Continue this other set (one with its own seed) to ``maps`` maps: its maps first,
+    then the next ones of its sequence (named after it)."""
 
 
 @dataclass
@@ -104,14 +110,25 @@ def validate(cfg: TerrainConfig, where: str) -> dict[str, Any]:
         key = f"{where}: terrain.sets.{name}"
         if spec.maps < 1:
             raise QuadtravError(key, "maps must be at least 1")
-        if spec.subset_of is None and spec.seed is None:
-            raise QuadtravError(key, "needs a seed (or subset_of another set)")
+        given = [k for k in ("seed", "subset_of", "extends") if getattr(spec, k) is not None]
+        if len(given) != 1:
+            raise QuadtravError(key, "needs exactly one of seed, subset_of and extends, got "
+                                     f"{', '.join(given) if given else 'none'}")
         if spec.subset_of is not None:
             parent = cfg.sets.get(spec.subset_of)
             if parent is None or parent.subset_of is not None:
-                raise QuadtravError(key, f"subset_of '{spec.subset_of}' is not a set with a seed")
+                raise QuadtravError(key, f"subset_of '{spec.subset_of}' is not a set with a seed "
+                                         "or an extension")
             if spec.maps > parent.maps:
                 raise QuadtravError(key, f"has more maps than '{spec.subset_of}' ({parent.maps})")
+        if spec.extends is not None:
+            parent = cfg.sets.get(spec.extends)
+            if parent is None or parent.seed is None:
+                raise QuadtravError(key, f"extends '{spec.extends}', which is not a set with "
+                                         "its own seed")
+            if spec.maps < parent.maps:
+                raise QuadtravError(key, f"has fewer maps than '{spec.extends}' "
+                                         f"({parent.maps}) that it extends")
     return family_params(cfg, where)
 
 
@@ -147,14 +164,21 @@ def plan_set(name: str, spec: SetConfig, families: list[str],
 
 
 def plan(cfg: TerrainConfig) -> dict[str, list[MapSpec]]:
-    """Every set's maps, subsets taken as prefixes of their parent set."""
+    """Every set's maps: a set with a seed draws its own, an extension continues its parent's
+    sequence (the parent's maps first), a subset is a prefix of its parent."""
     families = list(cfg.families)
     planned = {
         name: plan_set(name, spec, families, cfg.difficulty)
-        for name, spec in cfg.sets.items() if spec.subset_of is None
+        for name, spec in cfg.sets.items() if spec.seed is not None
     }
+    for name, spec in cfg.sets.items():
+        if spec.extends is not None:
+            parent = cfg.sets[spec.extends]
+            longer = SetConfig(maps=spec.maps, seed=parent.seed)
+            planned[name] = plan_set(spec.extends, longer, families, cfg.difficulty)
     return {
-        name: planned[name] if spec.subset_of is None else planned[spec.subset_of][: spec.maps]
+        name: planned[spec.subset_of][: spec.maps] if spec.subset_of is not None
+        else planned[name]
         for name, spec in cfg.sets.items()
     }
 
