@@ -645,6 +645,35 @@ stages:
     plots:
       - reports/comparison.png:
           cache: false
+  scaling:
+    # test accuracy and AUC against training maps, from the ablation cells (compare's
+    # figures); conf/profile/scaling.yaml adds the 30-, 120- and 240-map cells
+    cmd: python -m quadtrav.evaluate.scaling
+    deps:
+      - reports/comparison.json
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/ablation/__init__.py
+      - src/quadtrav/ablation/config.py
+      - src/quadtrav/evaluate/__init__.py
+      - src/quadtrav/evaluate/config.py
+      - src/quadtrav/evaluate/scaling.py
+    params:
+      - ablation.cells
+      - protocols.setups
+      - terrain.sets
+      - evaluate.paper
+    metrics:
+      - reports/scaling.json:
+          cache: false
+    plots:
+      - reports/scaling.png:
+          cache: false
   navigate:
     cmd: python -m quadtrav.navigate
     deps:

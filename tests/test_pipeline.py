@@ -64,7 +64,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     first = dvc("repro")
     stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved", "experiment",
               "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "calibrate", "maps",
-              "protocols", "ceiling", "compare", "navigate", "summary", "study")
+              "protocols", "ceiling", "compare", "navigate", "summary", "study", "scaling")
     for stage in stages:
         assert f"Running stage '{stage}'" in first, stage
     for model in ("baseline", "improved"):
@@ -99,6 +99,8 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     study = workspace["reports/study.json"]["data"]
     assert set(study["levers"]) == {"paper", "ahead-1.9m"}
     assert (repo_copy / "reports/study/ahead-1.9m.png").is_file()
+    scaled = workspace["reports/scaling.json"]["data"]["series"]
+    assert [p["cell"] for p in scaled["improved"]["points"]] == ["improved-tiny"]
 
     # the confusion data renders with DVC's confusion template
     html = repo_copy / "dvc_plots" / "index.html"
