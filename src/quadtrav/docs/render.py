@@ -229,11 +229,85 @@ def envelope(reports: Reports) -> str:
     return "\n".join(lines)
 
 
+def study(reports: Reports) -> str:
+    """The classifier study (``reports/study.json``): per lever and architecture, the best
+    validation accuracy over seeds, its gain over the reference and the verdict, then the
+    test figures of the same checkpoints."""
+    report = reports.json("study.json")
+    reference = report["reference"]
+    setups = list(report["setups"])
+    head = " | ".join(f"{setup}: val (gain, verdict)" for setup in setups)
+    lines = [f"| lever | what it changes | {head} |", "|---|---|" + "---|" * len(setups)]
+    for name, entry in report["levers"].items():
+        cells = []
+        for setup in setups:
+            result = entry["setups"][setup]
+            val = result["val"]["best_val_acc"]
+            text = f"{_pct(val['mean'])} ± {100 * val['std']:.1f}"
+            if name != reference:
+                gain = result["gain_val"]
+                text += (f" ({100 * gain['gain']:+.1f} ± {100 * gain['spread']:.1f}, "
+                         f"{gain['verdict']})")
+            cells.append(text)
+        label = f"**{name}**" if name in report["adopt"] else name
+        lines.append(f"| {label} | {entry['about']} | {' | '.join(cells)} |")
+    head = " | ".join(f"{setup}: accuracy, AUC, FPR" for setup in setups)
+    lines += ["", f"On `{report['test_set']}`, the same checkpoints (mean over "
+                  f"{len(report['seeds'])} seeds, threshold {report['threshold']:g}):", "",
+              f"| lever | {head} |", "|---|" + "---|" * len(setups)]
+    for name, entry in report["levers"].items():
+        cells = []
+        for setup in setups:
+            test = entry["setups"][setup]["test"]
+            cells.append(f"{_pct(test['accuracy']['mean'])}, {test['auc']['mean']:.3f}, "
+                         f"{_pct(test['fpr']['mean'])}")
+        lines.append(f"| {name} | {' | '.join(cells)} |")
+    adopt = report["adopt"]
+    lines += ["", "Levers that win on val (for one architecture, losing for none): "
+                  + (", ".join(f"**{name}**" for name in adopt) if adopt else "none") + "."]
+    return "\n".join(lines)
+
+
+def scaling(reports: Reports) -> str:
+    """The training-map scaling curve (``reports/scaling.json``)."""
+    report = reports.json("scaling.json")
+    lines = ["| setup | maps | cell | test accuracy | test AUC | test FPR | best val |",
+             "|---|---|---|---|---|---|---|"]
+    for name, entry in report["series"].items():
+        for point in entry["points"]:
+            lines.append(f"| {name} | {point['maps']} | `{point['cell']}` | "
+                         f"{_pct(point['accuracy']['mean'])} ± "
+                         f"{100 * point['accuracy']['std']:.1f} | "
+                         f"{point['auc']['mean']:.3f} | {_pct(point['fpr']['mean'])} | "
+                         f"{_pct(point['best_val_acc']['mean'])} |")
+    return "\n".join(lines)
+
+
+def symmetry(reports: Reports) -> str:
+    """The mirror check of the envelope's sweeps (``reports/robot/symmetry.json``, written by
+    ``benchmarks/robot_symmetry.py``)."""
+    report = reports.json("robot/symmetry.json")
+    lines = ["| panel | size: passed as walked / mirrored (pairs that differ) | largest "
+             "difference in distance |", "|---|---|---|"]
+    for kind, entry in report["sweeps"].items():
+        cells = ", ".join(f"{row['value']:g}: {row['passed']}/{row['passed_mirrored']}"
+                          + (f" ({row['outcomes_differ']})" if row["outcomes_differ"] else "")
+                          for row in entry["rows"])
+        largest = max(row["max_distance_difference_m"] for row in entry["rows"])
+        lines.append(f"| {kind} ({entry['unit']}) | {cells} | {largest:.3f} m |")
+    totals = report["totals"]
+    lines += ["", f"{totals['runs']} runs each way ({report['config']['seeds']} seeds per "
+                  f"size): {totals['passed']} passed as walked, {totals['passed_mirrored']} "
+                  f"mirrored; {totals['outcomes_differ']} pairs differ in outcome."]
+    return "\n".join(lines)
+
+
 BLOCKS: dict[str, Callable[[Reports], str]] = {
     "glance": glance, "stage-times": stage_times, "repro-time": repro_time,
     "paper-table": paper_table, "protocols": protocols, "ceiling": ceiling,
     "ablation": ablation, "navigation": navigation, "training": training,
     "map-benchmark": map_benchmark, "dataset": dataset, "envelope": envelope,
+    "study": study, "scaling": scaling, "symmetry": symmetry,
 }
 
 
