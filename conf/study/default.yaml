@@ -17,6 +17,11 @@ levers:
   paper:
     about: the paper's recipe on the default patch
     patch: {size: 32, side_m: 1.6, ahead_m: 0.3}   # 0.5 m behind to 1.1 m ahead, 0.05 m
+  ahead-1.9m:
+    about: the patch reaching 1.9 m ahead, resized to 32 x 32
+    # 0.5 m behind to 1.9 m ahead and 1.2 m to each side, sampled at 0.075 m: the ground
+    # that decides a label (up to about 1.3 m ahead) and beyond, at the CNN's input size
+    patch: {size: 32, side_m: 2.4, ahead_m: 0.7}
   mirror:
     about: left-right mirror augmentation
     mirror: true
@@ -27,10 +32,5 @@ levers:
     about: cosine learning rate and weight decay 1e-4
     schedule: cosine
     weight_decay: 1.0e-4
-  ahead-1.9m:
-    about: the patch reaching 1.9 m ahead, resized to 32 x 32
-    # 0.5 m behind to 1.9 m ahead and 1.2 m to each side, sampled at 0.075 m: the ground
-    # that decides a label (up to about 1.3 m ahead) and beyond, at the CNN's input size
-    patch: {size: 32, side_m: 2.4, ahead_m: 0.7}
 test_set: ${evaluate.test_set}
 threshold: ${evaluate.threshold}
