@@ -56,6 +56,7 @@ def test_verdict_needs_more_than_the_seed_spread():
     assert verdict([0.80, 0.82], [0.815, 0.83])[2] == "ties"
     gain, spread, word = verdict([0.80, 0.82], [0.75, 0.76])
     assert word == "loses" and gain == pytest.approx(-0.055) and spread > 0
+    assert verdict([0.80], [0.90])[2] == "one seed"  # no spread to judge a gain by
 
 
 @pytest.mark.slow

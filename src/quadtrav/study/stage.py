@@ -217,9 +217,12 @@ def _over_seeds(rows: list[dict[str, float]], keys: tuple[str, ...]) -> dict[str
 
 def verdict(reference: list[float], lever: list[float]) -> tuple[float, float, str]:
     """The lever's mean gain over the reference, the larger of the two seed standard
-    deviations, and 'wins' (gain above it), 'loses' (below minus it) or 'ties'."""
+    deviations, and 'wins' (gain above it), 'loses' (below minus it) or 'ties'; with a
+    single seed on either side there is no spread to judge by: 'one seed'."""
     gain = statistics.fmean(lever) - statistics.fmean(reference)
     spread = max(_spread(reference), _spread(lever))
+    if min(len(reference), len(lever)) < 2:
+        return gain, spread, "one seed"
     word = "wins" if gain > spread else "loses" if gain < -spread else "ties"
     return gain, spread, word
 
