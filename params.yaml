@@ -228,9 +228,6 @@ study:
       about: the patch reaching 1.9 m ahead, resized to 32 x 32
       patch: {size: 32, side_m: 2.4, ahead_m: 0.7}
     mirror: {about: left-right mirror augmentation, mirror: true}
-    soft: {about: soft targets (the walks' success fraction p), target: soft}
-    cosine-decay: {about: cosine learning rate and weight decay 1e-4, schedule: cosine,
-      weight_decay: 0.0001}
   test_set: test
   threshold: 0.5
 protocols:

@@ -3,8 +3,8 @@
 # architecture and seed under the ablation's budget, chosen on val (study.json's "adopt"),
 # reported on test.
 #
-# Cost: one lever is 3 seeds x (~25 s baseline + ~105 s improved) on 2 CPU cores, ~7 min;
-# the five below ~35 min.
+# Cost: one lever is 3 seeds x (~25 s baseline + ~105 s improved) on 2 CPU cores, ~7 min on
+# the Intel development machine, ~11 min on an AMD EPYC (~55 s + ~165 s).
 seeds: ${ablation.seeds}
 max_samples: ${ablation.max_samples}
 epoch_samples: ${ablation.epoch_samples}
@@ -25,12 +25,13 @@ levers:
   mirror:
     about: left-right mirror augmentation
     mirror: true
-  soft:
-    about: soft targets (the walks' success fraction p)
-    target: soft
-  cosine-decay:
-    about: cosine learning rate and weight decay 1e-4
-    schedule: cosine
-    weight_decay: 1.0e-4
+  # Next, each a whole recipe too (the code is in; one lever costs ~11 min here):
+  # soft:
+  #   about: soft targets (the walks' success fraction p)
+  #   target: soft
+  # cosine-decay:
+  #   about: cosine learning rate and weight decay 1e-4
+  #   schedule: cosine
+  #   weight_decay: 1.0e-4
 test_set: ${evaluate.test_set}
 threshold: ${evaluate.threshold}
