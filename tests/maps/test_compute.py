@@ -234,8 +234,25 @@ def test_command_rejects_a_checkpoint_of_another_patch_size(map_inputs, tmp_path
         "traversability-map", str(heightmap), "--checkpoint", str(checkpoint),
         "--out", str(tmp_path / "out"), "--params", str(ROOT / "params.yaml")])
     assert result.exit_code == 2
-    assert "p24.ckpt: takes 24 x 24 patches" in result.stderr
-    assert "dataset.patch.size) has 32" in result.stderr
+    error = " ".join(result.stderr.split())  # one line, however the terminal wraps it
+    assert "p24.ckpt: trained on patches of size 24, but " in error
+    assert "params.yaml: dataset.patch is size 32, side_m 1.6, ahead_m 0.3" in error
+
+
+def test_command_rejects_a_checkpoint_of_another_patch_geometry(map_inputs, tmp_path):
+    heightmap, _ = map_inputs
+    net = build_cnn(tiny_arch(patch_size=32))
+    geometry = {"size": 32, "side_m": 2.4, "ahead_m": 0.7}
+    checkpoint = save_checkpoint(tmp_path / "wide.ckpt", net, net.state_dict(),
+                                 {"patch": geometry})
+    result = CliRunner().invoke(app, [
+        "traversability-map", str(heightmap), "--checkpoint", str(checkpoint),
+        "--out", str(tmp_path / "out"), "--params", str(ROOT / "params.yaml")])
+    assert result.exit_code == 2
+    error = " ".join(result.stderr.split()).replace(f"{ROOT}/", "")
+    assert ("wide.ckpt: trained on patches of size 32, side_m 2.4, ahead_m 0.7, but "
+            "params.yaml: dataset.patch is size 32, side_m 1.6, ahead_m 0.3") in error
+    assert not (tmp_path / "out").exists()
 
 
 def test_command_with_a_bad_checkpoint_is_one_error_line(map_inputs, tmp_path):
