@@ -283,31 +283,12 @@ def scaling(reports: Reports) -> str:
     return "\n".join(lines)
 
 
-def symmetry(reports: Reports) -> str:
-    """The mirror check of the envelope's sweeps (``reports/robot/symmetry.json``, written by
-    ``benchmarks/robot_symmetry.py``)."""
-    report = reports.json("robot/symmetry.json")
-    lines = ["| panel | size: passed as walked / mirrored (pairs that differ) | largest "
-             "difference in distance |", "|---|---|---|"]
-    for kind, entry in report["sweeps"].items():
-        cells = ", ".join(f"{row['value']:g}: {row['passed']}/{row['passed_mirrored']}"
-                          + (f" ({row['outcomes_differ']})" if row["outcomes_differ"] else "")
-                          for row in entry["rows"])
-        largest = max(row["max_distance_difference_m"] for row in entry["rows"])
-        lines.append(f"| {kind} ({entry['unit']}) | {cells} | {largest:.3f} m |")
-    totals = report["totals"]
-    lines += ["", f"{totals['runs']} runs each way ({report['config']['seeds']} seeds per "
-                  f"size): {totals['passed']} passed as walked, {totals['passed_mirrored']} "
-                  f"mirrored; {totals['outcomes_differ']} pairs differ in outcome."]
-    return "\n".join(lines)
-
-
 BLOCKS: dict[str, Callable[[Reports], str]] = {
     "glance": glance, "stage-times": stage_times, "repro-time": repro_time,
     "paper-table": paper_table, "protocols": protocols, "ceiling": ceiling,
     "ablation": ablation, "navigation": navigation, "training": training,
     "map-benchmark": map_benchmark, "dataset": dataset, "envelope": envelope,
-    "study": study, "scaling": scaling, "symmetry": symmetry,
+    "study": study, "scaling": scaling,
 }
 
 
