@@ -49,8 +49,6 @@ def tiny_pipeline_params(root: Path) -> str:
                             "workers": 1})
     cfg.study.merge_with({"seeds": [0], "max_samples": 1000, "epoch_samples": 500})
     cfg.study.setups.baseline.train_set = "train60"  # as the cells: train12 may be one class
-    cfg.study.levers = OmegaConf.create({"paper": cfg.study.levers.paper,
-                                         "ahead-1.9m": cfg.study.levers["ahead-1.9m"]})
     return params_text(cfg)
 
 
@@ -97,7 +95,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
         workspace["reports/metrics/improved.json"]["data"]["accuracy"]
     assert (repo_copy / "reports/summary.png").is_file()
     study = workspace["reports/study.json"]["data"]
-    assert set(study["levers"]) == {"paper", "ahead-1.9m"}
+    assert set(study["levers"]) == {"paper", "ahead-1.9m", "mirror"}  # the default levers
     assert (repo_copy / "reports/study/ahead-1.9m.png").is_file()
     scaled = json.loads((repo_copy / "reports/scaling.json").read_text())["series"]  # lists:
     # DVC's metrics view keeps numbers only
