@@ -189,7 +189,7 @@ models:
     zero_sum_first_layer: true
 train: {seed: 0, max_samples: 1750000, epoch_samples: 0, max_epochs: 100, patience: 2,
   batch_size: 256, val_set: val, num_workers: 0, accelerator: auto, deterministic: true,
-  num_threads: 2, progress_bar: true, target: hard, mirror: false, schedule: constant}
+  num_threads: 2, progress_bar: true, target: hard, mirror: true, schedule: constant}
 optimizers:
   adam:
     name: adam

@@ -37,8 +37,10 @@ progress_bar: true
 target: hard
 # Left-right mirror augmentation: each training patch mirrored across the heading axis with
 # probability 1/2 (the robot and its trot are symmetric; docs/results.md, "The classifier
-# study"). Off is the paper's setting.
-mirror: false
+# study"). Off is the paper's setting. On by default: the study (reports/study.json, run
+# a62ab31) found it ahead of the paper's recipe on val by more than the seed spread for the
+# baseline (+0.4 +- 0.3 points) and level for the improved model (+0.2 +- 0.3): its `adopt`.
+mirror: true
 # The learning rate: constant (the paper's setting) or cosine, annealed to zero over the
 # run's whole sample budget.
 schedule: constant
