@@ -43,6 +43,23 @@ def test_a_block_is_filled_and_the_text_around_it_kept():
         "before\n<!-- reports:x -->\nnew x\n<!-- /reports -->\nafter\n"
 
 
+def test_the_repro_time_names_the_stages_it_did_not_time(tmp_path):
+    import json
+
+    from quadtrav.docs.render import Reports, repro_time
+
+    (tmp_path / "dvc.yaml").write_text("stages:\n  terrain: {cmd: a}\n  train: {cmd: b}\n"
+                                       "  study: {cmd: c}\n")
+    (tmp_path / "reports").mkdir()
+    row = {"busy_ms": 60_000, "started_ms": 0, "ended_ms": 60_000, "runs": 1}
+    stages = [{**row, "stage": "terrain"}, {**row, "stage": "train@improved"}]
+    (tmp_path / "reports/stage_times.json").write_text(
+        json.dumps({"commit": "abcdef0", "stages": stages}))
+    text = repro_time(Reports(tmp_path / "reports"))
+    assert text.endswith("That time has none of the stages study (no run of theirs in the "
+                         "measurement).")
+
+
 def test_an_unclosed_block_names_the_page():
     with pytest.raises(QuadtravError, match=r"page\.md: a `<!-- reports:NAME -->` block"):
         render_page("<!-- reports:x -->\nno end\n", lambda name: "", "page.md")

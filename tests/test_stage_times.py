@@ -44,6 +44,7 @@ def test_runs_map_to_their_dvc_stages():
     assert dvc_stage({"stage": "train", "ablation": "1", "cell": "c"}) == "ablation@c"
     assert dvc_stage({"stage": "train", "experiment": "1"}) == "experiment"
     assert dvc_stage({"stage": "train", "protocol_split": "patches"}) == "protocols"
+    assert dvc_stage({"stage": "train", "study": "1", "model": "improved"}) == "study"
     assert dvc_stage({}) is None
 
 

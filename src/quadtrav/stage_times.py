@@ -5,7 +5,8 @@ the time the stage began), so a run's duration is its stage's wall time. This mo
 the finished runs of one ``dvc repro`` by DVC stage and totals them:
 
 - a run tagged ``stage=train`` is ``ablation@<cell>`` when tagged ``ablation``, the
-  ``experiment`` stage when tagged ``experiment``, else ``train@<model>``;
+  ``protocols`` stage when tagged ``protocol_split``, the ``study`` stage when tagged
+  ``study``, the ``experiment`` stage when tagged ``experiment``, else ``train@<model>``;
 - every other run is the stage its ``stage`` tag names.
 
 "One ``dvc repro``" is every run that started at or after ``since``; by default the start
@@ -53,6 +54,8 @@ def dvc_stage(tags: dict[str, str]) -> str | None:
         return f"ablation@{tags.get('cell', '?')}"
     if tags.get("protocol_split"):
         return "protocols"
+    if tags.get("study"):
+        return "study"
     if tags.get("experiment"):
         return "experiment"
     return f"train@{tags.get('model', '?')}"

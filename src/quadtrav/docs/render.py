@@ -126,8 +126,24 @@ def repro_time(reports: Reports) -> str:
     probe = sum(r.busy_ms for r in rows if r.stage == "ceiling") / 1000
     day = datetime.fromtimestamp(min(r.started_ms for r in rows) / 1000, UTC).date()
     note = f", {saved['note']}" if saved.get("note") else ""
+    untimed = untimed_stages(reports, rows)
+    later = (f" That time has none of the stages {', '.join(untimed)} (no run of theirs "
+             "in the measurement)." if untimed else "")
     return (f"`make repro` took **{_minutes(span)}** at {saved['commit'][:7]} ({day}{note}), "
-            f"{_minutes(probe)} of it the label-ceiling probe.")
+            f"{_minutes(probe)} of it the label-ceiling probe.{later}")
+
+
+def untimed_stages(reports: Reports, rows: list[Any]) -> list[str]:
+    """The stages of ``dvc.yaml`` (beside ``reports/``) that the measured run has no time
+    for, in pipeline order: a ``foreach`` stage counts as timed when any of its items is."""
+    import yaml
+
+    dvc_file = reports.root.parent / "dvc.yaml"
+    if not dvc_file.is_file():
+        return []
+    timed = {row.stage.partition("@")[0] for row in rows}
+    stages = yaml.safe_load(dvc_file.read_text()).get("stages", {})
+    return [name for name in stages if name not in timed]
 
 
 # --- docs/ ----------------------------------------------------------------------------
