@@ -97,8 +97,8 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     study = workspace["reports/study.json"]["data"]
     assert set(study["levers"]) == {"paper", "ahead-1.9m", "mirror"}  # the default levers
     assert (repo_copy / "reports/study/ahead-1.9m.png").is_file()
-    scaled = json.loads((repo_copy / "reports/scaling.json").read_text())["series"]  # lists:
-    # DVC's metrics view keeps numbers only
+    # read from the file: DVC's metrics view keeps numbers only, not the points' lists
+    scaled = json.loads((repo_copy / "reports/scaling.json").read_text())["series"]
     assert [p["cell"] for p in scaled["improved"]["points"]] == ["improved-tiny"]
 
     # the confusion data renders with DVC's confusion template
