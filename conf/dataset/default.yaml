@@ -36,6 +36,7 @@ patch:
   size: 32               # 32 x 32 samples: the CNN's input
   side_m: 1.6            # 0.05 m per sample, the map resolution
   ahead_m: 0.3           # covers 0.5 m behind the base centre to 1.1 m ahead
+  heights: base          # metres above the ground under the robot (or mean, standard)
 calibration:
   robots: 8
   duration_s: 10.0

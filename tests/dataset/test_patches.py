@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from quadtrav.dataset.config import PatchConfig
-from quadtrav.dataset.patches import extract, patch_offsets
+from quadtrav.dataset.patches import STD_FLOOR_M, extract, normalise, patch_offsets
 from quadtrav.heightmap import Heightmap
 
 CFG = PatchConfig(size=32, side_m=1.6, ahead_m=0.3)
@@ -53,3 +53,37 @@ def test_step_ahead_appears_ahead():
     u, _ = patch_offsets(CFG)
     assert facing[u > 0.75].min() == pytest.approx(0.2) and facing[u < 0.65].max() == 0.0
     assert away.max() == 0.0
+
+
+def test_mean_heights_are_relative_to_the_patch_mean():
+    cfg = PatchConfig(size=32, side_m=1.6, ahead_m=0.3, heights="mean")
+    patch = extract(ramp(), np.array([2.5]), np.array([2.5]), np.array([0.0]), cfg)[0]
+    u, _ = patch_offsets(cfg)
+    np.testing.assert_allclose(patch, 0.2 * (u - u.mean()), atol=1e-6)
+
+
+def test_standard_heights_lose_the_scale_and_keep_the_shape():
+    cfg = PatchConfig(size=32, side_m=1.6, ahead_m=0.3, heights="standard")
+    at = (np.array([2.5]), np.array([2.5]), np.array([0.0]))
+    gentle = extract(ramp((0.2, 0.0)), *at, cfg)[0]
+    steep = extract(ramp((0.6, 0.0)), *at, cfg)[0]
+    u, _ = patch_offsets(cfg)
+    np.testing.assert_allclose(gentle, (u - u.mean()) / u.std(), atol=1e-5)
+    np.testing.assert_allclose(steep, gentle, atol=1e-5)  # a 3x steeper ramp looks the same
+    assert gentle.mean() == pytest.approx(0.0, abs=1e-9)
+    assert gentle.std() == pytest.approx(1.0)
+
+
+def test_standard_heights_do_not_blow_up_a_millimetre_ripple():
+    ripple = 0.001 * np.sin(np.arange(32 * 32).reshape(1, 32, 32))
+    out = normalise(ripple, "standard")
+    np.testing.assert_allclose(out, (ripple - ripple.mean()) / STD_FLOOR_M)
+    assert np.abs(out).max() < 0.2  # under a fifth of a unit, not unit relief
+    np.testing.assert_array_equal(normalise(np.zeros((2, 4, 4)), "standard"), 0.0)
+
+
+def test_base_heights_are_the_patches_unchanged_and_other_names_are_refused():
+    patches = np.random.default_rng(0).normal(size=(3, 8, 8))
+    assert normalise(patches, "base") is patches
+    with pytest.raises(ValueError, match="heights must be one of base, mean, standard"):
+        normalise(patches, "scaled")

@@ -115,6 +115,12 @@ def test_bad_balance_is_named(project: Path):
     assert_one_line_error(result, "dataset.balance", "'none' or 'undersample'")
 
 
+def test_bad_heights_are_named(project: Path):
+    result = run_module("quadtrav.dataset", "dataset.patch.heights=scaled", cwd=project)
+    assert_one_line_error(result, "dataset.patch.heights",
+                          "must be one of base, mean, standard, got 'scaled'")
+
+
 def test_label_rules_are_compared_and_reported(project: Path):
     """Every candidate rule, and dataset.label, scored on each compared set; the report
     names the best qualifying rule and the figure is drawn."""

@@ -117,6 +117,22 @@ def test_dense_pass_equals_the_patch_path_at_every_lattice_point(name, rough):
     assert np.nanmax(reference.prob) - np.nanmin(reference.prob) > 0.02  # 200x the tolerance
 
 
+@pytest.mark.parametrize("heights", ["mean", "standard"])
+def test_patches_of_other_heights_map_as_the_dataset_cuts_them(cnn, rough, heights):
+    """The lattice's windows are referenced as the geometry says; the dense pass, exact for
+    heights less a constant of each patch only, is used for 'mean' and not 'standard'."""
+    patch = PatchConfig(size=32, side_m=1.6, ahead_m=0.3, heights=heights)
+    lattice = heading_lattice(rough, 0.4, patch, Region(0.2, 2.0, 0.3, 1.7))
+    x, y = lattice.positions()
+    rows, cols = np.nonzero(lattice.inside)
+    expected = extract(rough, x[rows, cols], y[rows, cols], np.full(len(rows), 0.4), patch)
+    np.testing.assert_allclose(lattice.patches(rows, cols), expected, atol=1e-8)
+    fast, reference = (traversability_map(rough, cnn, patch, headings=4, method=method)
+                       for method in ("auto", "patches"))
+    assert fast.meta["method"] == ("dense" if heights == "mean" else "lattice")
+    assert np.nanmax(np.abs(fast.prob - reference.prob)) < 1e-4
+
+
 def test_dense_network_refuses_a_cnn_without_zero_sum_kernels():
     with pytest.raises(ValueError, match="zero-sum"):
         dense_network(build_cnn(tiny_arch(zero_sum=False)))
@@ -236,7 +252,8 @@ def test_command_rejects_a_checkpoint_of_another_patch_size(map_inputs, tmp_path
     assert result.exit_code == 2
     error = " ".join(result.stderr.split())  # one line, however the terminal wraps it
     assert "p24.ckpt: trained on patches of size 24, but " in error
-    assert "params.yaml: dataset.patch is size 32, side_m 1.6, ahead_m 0.3" in error
+    assert "params.yaml: dataset.patch is size 32, side_m 1.6, ahead_m 0.3, heights base" \
+        in error
 
 
 def test_command_rejects_a_checkpoint_of_another_patch_geometry(map_inputs, tmp_path):
@@ -250,8 +267,9 @@ def test_command_rejects_a_checkpoint_of_another_patch_geometry(map_inputs, tmp_
         "--out", str(tmp_path / "out"), "--params", str(ROOT / "params.yaml")])
     assert result.exit_code == 2
     error = " ".join(result.stderr.split()).replace(f"{ROOT}/", "")
-    assert ("wide.ckpt: trained on patches of size 32, side_m 2.4, ahead_m 0.7, but "
-            "params.yaml: dataset.patch is size 32, side_m 1.6, ahead_m 0.3") in error
+    assert ("wide.ckpt: trained on patches of size 32, side_m 2.4, ahead_m 0.7, heights "
+            "base, but params.yaml: dataset.patch is size 32, side_m 1.6, ahead_m 0.3, "
+            "heights base") in error
     assert not (tmp_path / "out").exists()
 
 

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+HEIGHTS = ("base", "mean", "standard")
+"""How a patch's heights are referenced (:func:`quadtrav.dataset.patches.normalise`)."""
+
 
 @dataclass
 class LabelConfig:
@@ -30,6 +33,11 @@ class PatchConfig:
     ahead_m: float = 0.3
     """The patch centre lies this far ahead of the robot: it covers 0.5 m behind the base
     centre to 1.1 m ahead, the ground under the robot and where it walks in the window."""
+    heights: str = "base"
+    """'base': metres above the ground under the robot; 'mean': metres above the patch's
+    mean height; 'standard': the heights less their mean, in units of their standard
+    deviation (floored at :data:`quadtrav.dataset.patches.STD_FLOOR_M`), the seed paper's
+    "each patch was normalized" read literally (it loses the patch's scale)."""
 
 
 @dataclass

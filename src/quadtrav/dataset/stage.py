@@ -30,7 +30,7 @@ from quadtrav import tracking
 from quadtrav.atomic import write_json
 from quadtrav.config import flatten, load_params, run_stage, section
 from quadtrav.dataset.calibrate import advancement_on, calibration_of, flat_walk
-from quadtrav.dataset.config import DatasetConfig
+from quadtrav.dataset.config import HEIGHTS, DatasetConfig
 from quadtrav.dataset.figure import examples_figure, repeatability_figure, rules_figure
 from quadtrav.dataset.labels import REFERENCES, fall_ahead, label_samples
 from quadtrav.dataset.patches import extract
@@ -209,6 +209,9 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     cfg = section(loaded, "dataset", DatasetConfig, where=params)
     if cfg.balance not in ("none", "undersample"):
         raise QuadtravError(f"{params}: dataset.balance", "must be 'none' or 'undersample'")
+    if cfg.patch.heights not in HEIGHTS:
+        raise QuadtravError(f"{params}: dataset.patch.heights",
+                            f"must be one of {', '.join(HEIGHTS)}, got {cfg.patch.heights!r}")
     check_rules(cfg, params, held_out_set(loaded, params))
     rollouts_cfg = section(loaded, "rollouts", RolloutsConfig, where=params)
     robot = robot_config(loaded, params)

@@ -87,14 +87,25 @@ def check_geometry(classifier: CNNClassifier, patch: PatchConfig, path: str | Pa
                    key: str = "dataset.patch") -> None:
     """Refuse a CNN trained on patches of another geometry than ``patch`` (``key`` names
     where that geometry is configured): one error naming both geometries. A checkpoint
-    that did not record its training geometry is checked for its input size only."""
-    wanted = {"size": patch.size, "side_m": patch.side_m, "ahead_m": patch.ahead_m}
-    stored = (classifier.info or {}).get("patch") or {"size": classifier.patch_size}
-    differs = [name for name in wanted if name in stored
-               and not math.isclose(float(stored[name]), float(wanted[name]), rel_tol=1e-9)]
-    if differs:
+    that did not record its training geometry is checked for its input size only; one
+    that recorded a geometry without ``heights`` was trained on 'base' heights (they came
+    before the setting)."""
+    wanted = {"size": patch.size, "side_m": patch.side_m, "ahead_m": patch.ahead_m,
+              "heights": patch.heights}
+    recorded = (classifier.info or {}).get("patch")
+    stored = ({"heights": "base", **recorded} if recorded
+              else {"size": classifier.patch_size})
+
+    def same(name: str) -> bool:
+        if name == "heights":
+            return stored[name] == wanted[name]
+        return math.isclose(float(stored[name]), float(wanted[name]), rel_tol=1e-9)
+
+    if any(name in stored and not same(name) for name in wanted):
         def geometry(values: dict[str, Any]) -> str:
-            return ", ".join(f"{name} {values[name]:g}" for name in wanted if name in values)
+            return ", ".join(f"{name} {values[name]:g}" if name != "heights"
+                             else f"heights {values[name]}"
+                             for name in wanted if name in values)
 
         raise QuadtravError(path, f"trained on patches of {geometry(stored)}, but {key} is "
                                   f"{geometry(wanted)}: a CNN reads only the patch geometry "

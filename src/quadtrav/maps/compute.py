@@ -73,7 +73,8 @@ def traversability_maps(heightmap: Heightmap, classifiers: Sequence[Classifier],
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     region = map_region(heightmap, margin_m)
     dense = {id(c): dense_network(c.net) for c in classifiers
-             if method == "auto" and isinstance(c, CNNClassifier) and supports_dense(c.net)}
+             if method == "auto" and isinstance(c, CNNClassifier)
+             and supports_dense(c.net, patch_cfg.heights)}
     yaws = headings_of(headings)
     lattices: list[HeadingLattice] = []
     probs: list[list[np.ndarray]] = [[] for _ in classifiers]

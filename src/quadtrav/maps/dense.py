@@ -31,10 +31,17 @@ TILE = 256
 more work at P = 32, and the improved CNN's widest activation is 128 x 287^2 floats (42 MB)."""
 
 
-def supports_dense(net: TraversabilityCNN) -> bool:
-    """Whether the dense pass equals the patch CNN: zero-sum first-layer kernels and valid
-    padding (a checkpoint trained without the constraint is mapped patch by patch)."""
-    return bool(net.arch.get("zero_sum_first_layer")) and net.arch["padding"] == "valid"
+DENSE_HEIGHTS = ("base", "mean")
+"""Patch heights the dense pass holds for: each patch less one height of its own, which
+zero-sum kernels cancel ('standard' heights also divide each patch by its own scale)."""
+
+
+def supports_dense(net: TraversabilityCNN, heights: str = "base") -> bool:
+    """Whether the dense pass equals the patch CNN on patches of ``heights``: zero-sum
+    first-layer kernels, valid padding and heights in :data:`DENSE_HEIGHTS` (any other
+    checkpoint is mapped patch by patch)."""
+    return (bool(net.arch.get("zero_sum_first_layer")) and net.arch["padding"] == "valid"
+            and heights in DENSE_HEIGHTS)
 
 
 def dense_network(net: TraversabilityCNN) -> nn.Sequential:

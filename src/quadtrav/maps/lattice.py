@@ -27,6 +27,7 @@ import numpy as np
 from scipy import ndimage
 
 from quadtrav.dataset.config import PatchConfig
+from quadtrav.dataset.patches import normalise
 from quadtrav.heightmap import Heightmap
 
 NEIGHBOURHOOD = float(np.sqrt(2.0))
@@ -127,6 +128,8 @@ class HeadingLattice:
     stride: int = 1
     """A map keeps every ``stride``-th point along and across the heading (rows and columns
     0, stride, 2 stride, ... of the block)."""
+    height_reference: str = "base"
+    """The patch geometry's ``heights`` (:func:`quadtrav.dataset.patches.normalise`)."""
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -141,11 +144,13 @@ class HeadingLattice:
 
     def patches(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """(N, P, P) the patches of block points (rows[n], cols[n]): windows of ``heights``
-        less the ground under each robot (what :func:`~quadtrav.dataset.patches.extract`
-        cuts at those poses, up to float rounding of the rotation)."""
+        less the ground under each robot, referenced as the geometry's ``heights`` says
+        (what :func:`~quadtrav.dataset.patches.extract` cuts at those poses, up to float
+        rounding of the rotation)."""
         size = self.patch_size
         windows = np.lib.stride_tricks.sliding_window_view(self.heights, (size, size))
-        return windows[rows, cols] - self.ground[rows, cols][:, None, None]
+        return normalise(windows[rows, cols] - self.ground[rows, cols][:, None, None],
+                         self.height_reference)
 
 
 def heading_lattice(heightmap: Heightmap, yaw: float, patch: PatchConfig,
@@ -164,7 +169,7 @@ def heading_lattice(heightmap: Heightmap, yaw: float, patch: PatchConfig,
     heights = ndimage.map_coordinates(heightmap.heights.astype(np.float64),
                                       np.stack([wy / res, wx / res]), order=1, mode="nearest")
     lattice = HeadingLattice(yaw, spacing, i0, j0, heights, np.zeros((nb, na)),
-                             np.zeros((nb, na), bool), size, stride)
+                             np.zeros((nb, na), bool), size, stride, patch.heights)
     x, y = lattice.positions()
     lattice.ground = heightmap.height_at(x, y)
     lattice.inside = region.expanded(NEIGHBOURHOOD * stride * spacing).contains(
