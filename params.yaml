@@ -147,7 +147,7 @@ dataset:
     - {window_s: 1.5, threshold_share: 0.6, reference: distance}
     - {window_s: 2.0, threshold_share: 0.6, reference: distance}
     - {window_s: 3.0, threshold_share: 0.5, reference: distance}
-  patch: {size: 32, side_m: 1.6, ahead_m: 0.3}
+  patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: base}
   calibration: {robots: 8, duration_s: 10.0}
   same_patch: {xy_m: 0.1, yaw_deg: 5.0}
   balance: none
@@ -219,15 +219,24 @@ study:
   setups:
     baseline: {model: baseline, train_set: train12, optimizer: adadelta}
     improved: {model: improved, train_set: train60, optimizer: adam}
-  reference: paper
+  reference: mirror
   levers:
-    paper:
-      about: the paper's recipe on the default patch
-      patch: {size: 32, side_m: 1.6, ahead_m: 0.3}
-    ahead-1.9m:
-      about: the patch reaching 1.9 m ahead, resized to 32 x 32
-      patch: {size: 32, side_m: 2.4, ahead_m: 0.7}
-    mirror: {about: left-right mirror augmentation, mirror: true}
+    mirror:
+      about: the project's recipe, the paper's with left-right mirror augmentation
+      patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: base}
+      mirror: true
+    paper: {about: 'the paper''s recipe, no augmentation'}
+    soft: {about: soft targets (the walks' success fraction p), mirror: true, target: soft}
+    cosine-decay: {about: cosine learning rate and weight decay 1e-4, mirror: true,
+      schedule: cosine, weight_decay: 0.0001}
+    heights-standard:
+      about: each patch less its mean, in units of its standard deviation
+      patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: standard}
+      mirror: true
+    ahead-1.9m-48:
+      about: the patch reaching 1.9 m ahead at the map's 0.05 m (48 x 48)
+      patch: {size: 48, side_m: 2.4, ahead_m: 0.7, heights: base}
+      mirror: true
   test_set: test
   threshold: 0.5
 protocols:

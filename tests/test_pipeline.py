@@ -8,12 +8,13 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
 from quadtrav.config import compose, params_text
 
-from .conftest import TINY_SETS, run_dvc
+from .conftest import ROOT, TINY_SETS, run_dvc
 
 CELLS = {  # a two-cell grid on the tiny train60 (the tiny train12 may hold a single class)
     "baseline-tiny": {"model": "baseline", "train_set": "train60", "optimizer": "adadelta"},
@@ -95,8 +96,10 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
         workspace["reports/metrics/improved.json"]["data"]["accuracy"]
     assert (repo_copy / "reports/summary.png").is_file()
     study = workspace["reports/study.json"]["data"]
-    assert set(study["levers"]) == {"paper", "ahead-1.9m", "mirror"}  # the default levers
-    assert (repo_copy / "reports/study/ahead-1.9m.png").is_file()
+    levers = yaml.safe_load((ROOT / "conf/study/default.yaml").read_text())["levers"]
+    assert list(study["levers"]) == list(levers)  # every default lever trained and drawn
+    for lever in set(levers) - {study["reference"]}:
+        assert (repo_copy / f"reports/study/{lever}.png").is_file()
     # read from the file: DVC's metrics view keeps numbers only, not the points' lists
     scaled = json.loads((repo_copy / "reports/scaling.json").read_text())["series"]
     assert [p["cell"] for p in scaled["improved"]["points"]] == ["improved-tiny"]

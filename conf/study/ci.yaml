@@ -8,16 +8,17 @@ patience: ${ablation.patience}
 setups:
   baseline: {model: baseline, train_set: train12, optimizer: adadelta}
   improved: {model: improved, train_set: train60, optimizer: adam}
-reference: paper
+reference: mirror
 levers:
-  paper:
-    about: the paper's recipe on the default patch
-    patch: {size: 32, side_m: 1.6, ahead_m: 0.3}
   mirror:
-    about: left-right mirror augmentation
+    about: the project's recipe, the paper's with left-right mirror augmentation
+    patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: base}
     mirror: true
-  ahead-1.9m:
-    about: the patch reaching 1.9 m ahead, resized to 32 x 32
-    patch: {size: 32, side_m: 2.4, ahead_m: 0.7}
+  paper:
+    about: the paper's recipe, no augmentation
+  heights-standard:
+    about: each patch less its mean, in units of its standard deviation
+    patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: standard}
+    mirror: true
 test_set: ${evaluate.test_set}
 threshold: ${evaluate.threshold}

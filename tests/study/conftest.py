@@ -73,6 +73,7 @@ def write_project(root: Path, study: dict) -> Path:
 
 TINY_STUDY = {
     "seeds": [0, 1], "max_samples": 2400, "epoch_samples": 600, "patience": 2,
+    "reference": "paper",
     "levers": {
         "paper": {"about": "reference", "patch": {"size": 16, "side_m": 0.8, "ahead_m": 0.15}},
         "mirror": {"about": "mirrored", "mirror": True},

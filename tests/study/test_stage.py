@@ -6,10 +6,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
+from quadtrav.config import compose
 from quadtrav.dataset.config import PatchConfig
 from quadtrav.dataset.records import PatchSet
 from quadtrav.errors import QuadtravError
+from quadtrav.study.config import study_config
 from quadtrav.study.recut import recut, source_sha256
 from quadtrav.study.stage import run, verdict
 from quadtrav.train.checkpoint import read_checkpoint
@@ -26,7 +29,8 @@ def test_recut_at_the_files_geometry_gives_its_patches_back(study_project):
                                patch_set.patches.astype(np.float32), atol=2e-3)
     wider = recut(patch_set, path, PatchConfig(24, 1.2, 0.3), study_project / "data/terrains")
     assert wider.patches.shape == (len(patch_set), 24, 24)
-    assert wider.meta["patch"] == {"size": 24, "side_m": 1.2, "ahead_m": 0.3}
+    assert wider.meta["patch"] == {"size": 24, "side_m": 1.2, "ahead_m": 0.3,
+                                   "heights": "base"}
     np.testing.assert_array_equal(wider.label, patch_set.label)
 
 
@@ -71,7 +75,7 @@ def test_the_study_trains_every_lever_chooses_on_val_and_resumes(study_project, 
             info = read_checkpoint(out / "s1" / "best.ckpt")["info"]
             assert info["train_set"] == {"baseline": "train12", "improved": "train60"}[setup]
             want = {"size": 16, "side_m": 0.4 if lever == "short" else 0.8,
-                    "ahead_m": 0.0 if lever == "short" else 0.15}
+                    "ahead_m": 0.0 if lever == "short" else 0.15, "heights": "base"}
             assert info["patch"] == want  # the lever's own geometry reached the checkpoint
             result = report["levers"][lever]["setups"][setup]
             assert len(result["val"]["per_seed"]) == 2
@@ -101,3 +105,24 @@ def test_a_lever_with_an_unknown_target_is_one_error(tmp_path):
     project = write_project(tmp_path / "p", {**TINY_STUDY, "levers": levers})
     with pytest.raises(QuadtravError, match=r"study\.levers\.bad\.target: must be one of"):
         run(project / "params.yaml", data_dir=project / "data/datasets")
+
+
+def test_bad_lever_heights_are_one_error(tmp_path):
+    patch = {"size": 16, "side_m": 0.8, "ahead_m": 0.15, "heights": "scaled"}
+    levers = {**TINY_STUDY["levers"], "bad": {"about": "x", "patch": patch}}
+    project = write_project(tmp_path / "p", {**TINY_STUDY, "levers": levers})
+    with pytest.raises(QuadtravError, match=r"study\.levers\.bad\.patch\.heights: must be one "
+                                            r"of base, mean, standard"):
+        run(project / "params.yaml", data_dir=project / "data/datasets")
+
+
+def test_levers_train_grouped_by_geometry_in_their_order():
+    cfg = OmegaConf.create(OmegaConf.to_container(compose(), resolve=True))
+    wide = {"size": 16, "side_m": 1.2, "ahead_m": 0.3}
+    cfg.study.reference = "a"
+    cfg.study.levers = {"a": {"about": "a", "patch": {"size": 16, "side_m": 0.8, "ahead_m": 0.15}},
+                        "w1": {"about": "w1", "patch": wide},
+                        "b": {"about": "b", "mirror": True},
+                        "w2": {"about": "w2", "patch": wide, "target": "soft"},
+                        "c": {"about": "c", "target": "soft"}}
+    assert study_config(cfg).by_geometry() == ["a", "b", "c", "w1", "w2"]

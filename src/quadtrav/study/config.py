@@ -14,7 +14,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from quadtrav.config import section
-from quadtrav.dataset.config import PatchConfig
+from quadtrav.dataset.config import HEIGHTS, PatchConfig
 from quadtrav.errors import QuadtravError
 from quadtrav.train.config import SCHEDULES, TARGETS
 
@@ -64,6 +64,16 @@ class StudyConfig:
         assert patch is not None  # study_config checked the reference's
         return patch
 
+    def by_geometry(self) -> list[str]:
+        """The levers in their configured order, but those of one patch geometry together
+        (in the order each geometry first appears), so each geometry is cut once."""
+        geometries: list[PatchConfig] = []
+        for lever in self.levers:
+            if self.patch_of(lever) not in geometries:
+                geometries.append(self.patch_of(lever))
+        return [lever for geometry in geometries for lever in self.levers
+                if self.patch_of(lever) == geometry]
+
 
 def study_config(cfg: DictConfig, where: str | Path = "params.yaml") -> StudyConfig:
     """Validate ``study``: seeds, budget, setups naming configured models and optimizers,
@@ -103,4 +113,6 @@ def study_config(cfg: DictConfig, where: str | Path = "params.yaml") -> StudyCon
             raise bad(f"levers.{name}.weight_decay", "must not be negative")
         if lever.patch is not None and (lever.patch.size < 1 or lever.patch.side_m <= 0):
             raise bad(f"levers.{name}.patch", "needs a positive size and side_m")
+        if lever.patch is not None and lever.patch.heights not in HEIGHTS:
+            raise bad(f"levers.{name}.patch.heights", f"must be one of {', '.join(HEIGHTS)}")
     return study

@@ -8,8 +8,9 @@ soft targets, learning-rate schedule, weight decay) trains each architecture of
 Adam on train60) once per seed, under one budget (``study.max_samples`` in epochs of
 ``study.epoch_samples``, early stopping after ``study.patience``), through
 :func:`quadtrav.train.stage.train_model`. Patches are cut afresh at the lever's geometry
-(:mod:`quadtrav.study.recut`). Each trained seed is scored on the held-out test set too,
-but nothing is chosen there: a lever **wins** for an architecture when its mean best
+(:mod:`quadtrav.study.recut`; levers of one geometry are trained one after another, so each
+geometry is cut once). Each trained seed is scored on the held-out test set too, but
+nothing is chosen there: a lever **wins** for an architecture when its mean best
 validation accuracy beats the reference lever's by more than the larger of the two seed
 standard deviations, and **loses** when it falls short by as much (:func:`verdict`). The
 levers to adopt are those that win for one architecture and lose for none.
@@ -180,7 +181,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     loaded = load_params(params, list(overrides or []))
     study = study_config(loaded, params)
     sets = SetCache(data_dir, terrain_dir)
-    jobs = [(lever, setup, seed) for lever in study.levers for setup in study.setups
+    jobs = [(lever, setup, seed) for lever in study.by_geometry() for setup in study.setups
             for seed in study.seeds]
     for index, (lever, setup, seed) in enumerate(jobs, 1):
         cfg = seed_config(loaded, study, lever, setup, seed)
