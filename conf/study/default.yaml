@@ -3,9 +3,10 @@
 # architecture and seed under the ablation's budget, chosen on val (study.json's "adopt"),
 # reported on test.
 #
-# Cost: one lever at 32 x 32 is 3 seeds x (~25 s baseline + ~105 s improved) on 2 CPU cores,
-# ~7 min on the Intel development machine, ~11 min on an AMD EPYC (~55 s + ~165 s); the
-# 48 x 48 patch costs about twice that.
+# Cost: one lever at 32 x 32 is 3 seeds x (baseline + improved) on 2 CPU cores: ~7 min on
+# the Intel development machine; on an AMD EPYC ~22 min with the test scoring (training
+# ~70 s + ~250-300 s; the four levers below took 91 min on 2026-12-22). The 48 x 48 patch
+# costs about twice that.
 seeds: ${ablation.seeds}
 max_samples: ${ablation.max_samples}
 epoch_samples: ${ablation.epoch_samples}
@@ -35,7 +36,7 @@ levers:
     schedule: cosine
     weight_decay: 1.0e-4
   # Next, each a whole recipe too (the code is in and tested; not run yet: on 2 AMD EPYC
-  # cores one lever at 32 x 32 takes ~16 min, the 48 x 48 one about twice that):
+  # cores one lever at 32 x 32 takes ~22 min, the 48 x 48 one about twice that):
   # heights-standard:
   #   about: each patch less its mean, in units of its standard deviation
   #   # the seed paper's "each patch was normalized" read literally: it loses the patch's
