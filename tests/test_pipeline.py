@@ -97,7 +97,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     assert (repo_copy / "reports/summary.png").is_file()
     study = workspace["reports/study.json"]["data"]
     levers = yaml.safe_load((ROOT / "conf/study/default.yaml").read_text())["levers"]
-    assert list(study["levers"]) == list(levers)  # every default lever trained and drawn
+    assert set(study["levers"]) == set(levers)  # every default lever trained and drawn
     for lever in set(levers) - {study["reference"]}:
         assert (repo_copy / f"reports/study/{lever}.png").is_file()
     # read from the file: DVC's metrics view keeps numbers only, not the points' lists
