@@ -60,6 +60,23 @@ def test_the_repro_time_names_the_stages_it_did_not_time(tmp_path):
                          "measurement).")
 
 
+def test_the_architecture_gap_is_the_lead_with_its_standard_error_per_size():
+    from quadtrav.docs.render import architecture_gap
+
+    def point(maps, accuracy, sd, auc):
+        return {"maps": maps, "seeds": 4, "accuracy": {"mean": accuracy, "std": sd},
+                "auc": {"mean": auc, "std": 0.0}}
+
+    report = {"series": {
+        "baseline": {"points": [point(12, 0.80, 0.02, 0.88), point(60, 0.82, 0.0, 0.89)]},
+        "improved": {"points": [point(12, 0.81, 0.02, 0.88), point(60, 0.85, 0.0, 0.90),
+                                point(240, 0.86, 0.0, 0.91)]}}}
+    rows = architecture_gap(report).splitlines()[2:]
+    # 12 maps: +1.0 points, SE sqrt(2 * 2^2 / 4) = 1.4: within two; 240: baseline has none
+    assert rows == ["| 12 | +1.0 ± 1.4 | +0.000 ± 0.000 | neither |",
+                    "| 60 | +3.0 ± 0.0 | +0.010 ± 0.000 | accuracy, AUC |"]
+
+
 def test_an_unclosed_block_names_the_page():
     with pytest.raises(QuadtravError, match=r"page\.md: a `<!-- reports:NAME -->` block"):
         render_page("<!-- reports:x -->\nno end\n", lambda name: "", "page.md")

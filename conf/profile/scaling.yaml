@@ -1,12 +1,16 @@
 # @package _global_
 # The training-map scaling curve (docs/results.md, "How far more maps go"): both
 # architectures trained on 12, 30, 60, 120 and 240 maps, 3 seeds each, the same val and test.
-#   quadtrav params +profile=scaling && dvc repro
+#   quadtrav params +profile=scaling && dvc repro scaling
 # Every set is a prefix of the next (train240 continues train60's sequence, train120 and
 # train30 are prefixes), so the 60 maps of the default run are walked once and reused: the
 # 180 new maps' rollouts are the cost, about 40 min on 2 cores at 46x real time (more on a
-# slower CPU). Each cell is an ablation cell under the ablation's budget; the compare stage
-# scores it on test and the scaling stage draws reports/scaling.{json,png}.
+# slower CPU). Each point is an ablation cell under the default grid's budget; the compare
+# stage scores it on test and the scaling stage draws reports/scaling.{json,png}.
+defaults:
+  - override /ablation: scaling   # the curve's ten cells (conf/ablation/scaling.yaml)
+  - _self_
+
 terrain:
   sets:
     train240: {maps: 240, extends: train60}
@@ -19,12 +23,3 @@ rollouts:
 dataset:
   sets: [train240, train120, train60, train30, train12, val, test]
   train_sets: [train240, train120, train60, train30, train12]
-
-ablation:
-  cells:
-    baseline-train30-adadelta: {model: baseline, train_set: train30, optimizer: adadelta}
-    baseline-train120-adadelta: {model: baseline, train_set: train120, optimizer: adadelta}
-    baseline-train240-adadelta: {model: baseline, train_set: train240, optimizer: adadelta}
-    improved-train30-adam: {model: improved, train_set: train30, optimizer: adam}
-    improved-train120-adam: {model: improved, train_set: train120, optimizer: adam}
-    improved-train240-adam: {model: improved, train_set: train240, optimizer: adam}

@@ -32,6 +32,18 @@ def test_the_profile_gives_five_points_per_setup_in_order_of_maps():
         assert first["accuracy"] == {"mean": len(first["cell"]) / 100, "std": 0.01}
 
 
+def test_the_profile_grid_is_the_curve_under_the_default_budget():
+    profile, default = compose(["+profile=scaling"]).ablation, compose().ablation
+    assert sorted(profile.cells) == sorted(
+        f"{name}-train{n}-{optimizer}" for name, optimizer in (("baseline", "adadelta"),
+                                                               ("improved", "adam"))
+        for n in (12, 30, 60, 120, 240))
+    for cell in set(profile.cells) & set(default.cells):  # the points both grids have
+        assert profile.cells[cell] == default.cells[cell]
+    for key in ("seeds", "max_samples", "epoch_samples", "patience"):
+        assert profile[key] == default[key], key
+
+
 def test_the_default_grid_gives_the_papers_two_sizes_and_the_optimizer_swaps_stay_out():
     cfg = compose()
     report = scaling(cfg, comparison_of(cfg))

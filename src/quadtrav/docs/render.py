@@ -10,6 +10,7 @@ reports.
 from __future__ import annotations
 
 import json
+import math
 import re
 from collections.abc import Callable
 from datetime import UTC, datetime
@@ -285,8 +286,28 @@ def study(reports: Reports) -> str:
 
 
 def scaling(reports: Reports) -> str:
-    """The training-map scaling curve (``reports/scaling.json``)."""
-    report = reports.json("scaling.json")
+    """The training-map scaling curve of the default run (``reports/scaling.json``)."""
+    return scaling_table(reports.json("scaling.json"))
+
+
+def scaling_profile(reports: Reports) -> str:
+    """The scaling profile's run, kept beside the default's (``reports/scaling_profile/``:
+    its ``scaling.json`` and the ``quadtrav stage-times`` record of the run): the table, the
+    deep network's lead at each size, and which run made them."""
+    from quadtrav.stage_times import from_json
+
+    saved = reports.json("scaling_profile/stage_times.json")
+    rows = from_json(saved)
+    span = (max(r.ended_ms for r in rows) - min(r.started_ms for r in rows)) / 1000
+    note = f" ({saved['note']})" if saved.get("note") else ""
+    report = reports.json("scaling_profile/scaling.json")
+    return (f"Run at {saved['commit'][:7]}{note}; its stages took {_minutes(span)} "
+            f"(`quadtrav stage-times`).\n\n{scaling_table(report)}\n\n"
+            f"{architecture_gap(report)}")
+
+
+def scaling_table(report: dict[str, Any]) -> str:
+    """One row per point of each series of a ``scaling.json``."""
     lines = ["| setup | maps | cell | test accuracy | test AUC | test FPR | best val |",
              "|---|---|---|---|---|---|---|"]
     for name, entry in report["series"].items():
@@ -299,12 +320,38 @@ def scaling(reports: Reports) -> str:
     return "\n".join(lines)
 
 
+def architecture_gap(report: dict[str, Any]) -> str:
+    """The improved series less the baseline's at each number of maps both have: test
+    accuracy and AUC, each with its standard error over the seeds (the two cells' sds over
+    their seeds, combined), and whether the lead passes two of them."""
+    series = report["series"]
+    if not {"baseline", "improved"} <= set(series):
+        return ""
+    by_maps = {name: {p["maps"]: p for p in series[name]["points"]}
+               for name in ("baseline", "improved")}
+    lines = ["| maps | improved − baseline: test accuracy | test AUC | beyond 2 SE |",
+             "|---|---|---|---|"]
+    for maps in sorted(set(by_maps["baseline"]) & set(by_maps["improved"])):
+        deep, shallow = by_maps["improved"][maps], by_maps["baseline"][maps]
+        cells = []
+        beyond = []
+        for key, scale, digits in (("accuracy", 100, 1), ("auc", 1, 3)):
+            lead = deep[key]["mean"] - shallow[key]["mean"]
+            se = math.sqrt(deep[key]["std"] ** 2 / deep["seeds"]
+                           + shallow[key]["std"] ** 2 / shallow["seeds"])
+            cells.append(f"{scale * lead:+.{digits}f} ± {scale * se:.{digits}f}")
+            beyond.append(abs(lead) > 2 * se)
+        verdict = ", ".join(k for k, b in zip(("accuracy", "AUC"), beyond, strict=True) if b)
+        lines.append(f"| {maps} | {cells[0]} | {cells[1]} | {verdict or 'neither'} |")
+    return "\n".join(lines)
+
+
 BLOCKS: dict[str, Callable[[Reports], str]] = {
     "glance": glance, "stage-times": stage_times, "repro-time": repro_time,
     "paper-table": paper_table, "protocols": protocols, "ceiling": ceiling,
     "ablation": ablation, "navigation": navigation, "training": training,
     "map-benchmark": map_benchmark, "dataset": dataset, "envelope": envelope,
-    "study": study, "scaling": scaling,
+    "study": study, "scaling": scaling, "scaling-profile": scaling_profile,
 }
 
 
