@@ -77,6 +77,27 @@ def test_the_architecture_gap_is_the_lead_with_its_standard_error_per_size():
                     "| 60 | +3.0 ± 0.0 | +0.010 ± 0.000 | accuracy, AUC |"]
 
 
+def test_the_symmetry_pairs_are_grouped_by_where_the_robot_stands(tmp_path):
+    import json
+
+    from quadtrav.docs.render import Reports, symmetry
+
+    def row(value, passed, mirrored, differ, spread):
+        return {"value": value, "seeds": 4, "passed": passed, "passed_mirrored": mirrored,
+                "outcomes_differ": differ, "max_distance_difference_m": spread}
+
+    rows = [row(0.1, 4, 4, 0, 0.01), row(0.2, 2, 3, 1, 2.0), row(0.3, 0, 0, 2, 0.05)]
+    (tmp_path / "robot").mkdir()
+    (tmp_path / "robot/symmetry.json").write_text(json.dumps({
+        "config": {"seeds": 4}, "sweeps": {"step": {"unit": "m", "rows": rows}},
+        "totals": {"runs": 12, "passed": 6, "passed_mirrored": 7, "outcomes_differ": 3}}))
+    text = symmetry(Reports(tmp_path))
+    assert "| step (m) | 0.1: 4 / 4, 0.2: 2 / 3 (1), 0.3: 0 / 0 (2) |" in text
+    assert ("Where every seed passed both ways (1 sizes), 0 of 4 pairs ended differently, "
+            "the distances within 0.01 m; where none passed (1 sizes), 2 of 4 pairs") in text
+    assert text.endswith("at the edge between (1 sizes), 1 of 4 pairs ended differently.")
+
+
 def test_an_unclosed_block_names_the_page():
     with pytest.raises(QuadtravError, match=r"page\.md: a `<!-- reports:NAME -->` block"):
         render_page("<!-- reports:x -->\nno end\n", lambda name: "", "page.md")

@@ -246,6 +246,41 @@ def envelope(reports: Reports) -> str:
     return "\n".join(lines)
 
 
+def symmetry(reports: Reports) -> str:
+    """The left-right symmetry check (``reports/robot/symmetry.json``, written by
+    ``benchmarks/robot_symmetry.py``): per sweep and size, the runs passed as walked and
+    mirrored and the pairs that ended differently; then those pairs where every seed passed
+    both ways, where none did, and at the edge between."""
+    report = reports.json("robot/symmetry.json")
+    seeds = report["config"]["seeds"]
+    lines = [f"| sweep | passed of {seeds} as walked / mirrored at each size "
+             "(pairs that ended differently) |", "|---|---|"]
+    groups: dict[str, list[dict[str, Any]]] = {"all": [], "none": [], "edge": []}
+    for kind, sweep in report["sweeps"].items():
+        cells = []
+        for row in sweep["rows"]:
+            cells.append(f"{row['value']:g}: {row['passed']} / {row['passed_mirrored']}"
+                         + (f" ({row['outcomes_differ']})" if row["outcomes_differ"] else ""))
+            passed = {row["passed"], row["passed_mirrored"]}
+            groups["all" if passed == {row["seeds"]} else
+                   "none" if passed == {0} else "edge"].append(row)
+        lines.append(f"| {kind} ({sweep['unit']}) | {', '.join(cells)} |")
+
+    def differ(rows: list[dict[str, Any]]) -> str:
+        return (f"{sum(r['outcomes_differ'] for r in rows)} of "
+                f"{sum(r['seeds'] for r in rows)} pairs ended differently")
+
+    totals, passing = report["totals"], groups["all"]
+    spread = max((r["max_distance_difference_m"] for r in passing), default=0.0)
+    lines += ["", f"{totals['runs']} pairs: {totals['passed']} runs passed as walked, "
+                  f"{totals['passed_mirrored']} mirrored. Where every seed passed both ways "
+                  f"({len(passing)} sizes), {differ(passing)}, the distances within "
+                  f"{spread:.2f} m; where none passed ({len(groups['none'])} sizes), "
+                  f"{differ(groups['none'])} (one fell where the other stopped); at the edge "
+                  f"between ({len(groups['edge'])} sizes), {differ(groups['edge'])}."]
+    return "\n".join(lines)
+
+
 def study(reports: Reports) -> str:
     """The classifier study (``reports/study.json``): per lever and architecture, the best
     validation accuracy over seeds, its gain over the reference and the verdict, then the
@@ -286,24 +321,10 @@ def study(reports: Reports) -> str:
 
 
 def scaling(reports: Reports) -> str:
-    """The training-map scaling curve of the default run (``reports/scaling.json``)."""
-    return scaling_table(reports.json("scaling.json"))
-
-
-def scaling_profile(reports: Reports) -> str:
-    """The scaling profile's run, kept beside the default's (``reports/scaling_profile/``:
-    its ``scaling.json`` and the ``quadtrav stage-times`` record of the run): the table, the
-    deep network's lead at each size, and which run made them."""
-    from quadtrav.stage_times import from_json
-
-    saved = reports.json("scaling_profile/stage_times.json")
-    rows = from_json(saved)
-    span = (max(r.ended_ms for r in rows) - min(r.started_ms for r in rows)) / 1000
-    note = f" ({saved['note']})" if saved.get("note") else ""
-    report = reports.json("scaling_profile/scaling.json")
-    return (f"Run at {saved['commit'][:7]}{note}; its stages took {_minutes(span)} "
-            f"(`quadtrav stage-times`).\n\n{scaling_table(report)}\n\n"
-            f"{architecture_gap(report)}")
+    """The training-map scaling curve (``reports/scaling.json``): the table, then the deep
+    network's lead at each size."""
+    report = reports.json("scaling.json")
+    return f"{scaling_table(report)}\n\n{architecture_gap(report)}"
 
 
 def scaling_table(report: dict[str, Any]) -> str:
@@ -351,7 +372,7 @@ BLOCKS: dict[str, Callable[[Reports], str]] = {
     "paper-table": paper_table, "protocols": protocols, "ceiling": ceiling,
     "ablation": ablation, "navigation": navigation, "training": training,
     "map-benchmark": map_benchmark, "dataset": dataset, "envelope": envelope,
-    "study": study, "scaling": scaling, "scaling-profile": scaling_profile,
+    "symmetry": symmetry, "study": study, "scaling": scaling,
 }
 
 
