@@ -324,11 +324,6 @@ def scaling(reports: Reports) -> str:
     """The training-map scaling curve (``reports/scaling.json``): the table, then the deep
     network's lead at each size."""
     report = reports.json("scaling.json")
-    return f"{scaling_table(report)}\n\n{architecture_gap(report)}"
-
-
-def scaling_table(report: dict[str, Any]) -> str:
-    """One row per point of each series of a ``scaling.json``."""
     lines = ["| setup | maps | cell | test accuracy | test AUC | test FPR | best val |",
              "|---|---|---|---|---|---|---|"]
     for name, entry in report["series"].items():
@@ -338,7 +333,7 @@ def scaling_table(report: dict[str, Any]) -> str:
                          f"{100 * point['accuracy']['std']:.1f} | "
                          f"{point['auc']['mean']:.3f} | {_pct(point['fpr']['mean'])} | "
                          f"{_pct(point['best_val_acc']['mean'])} |")
-    return "\n".join(lines)
+    return "\n".join(lines) + "\n\n" + architecture_gap(report)
 
 
 def architecture_gap(report: dict[str, Any]) -> str:
