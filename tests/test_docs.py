@@ -77,6 +77,31 @@ def test_the_architecture_gap_is_the_lead_with_its_standard_error_per_size():
                     "| 60 | +3.0 ± 0.0 | +0.010 ± 0.000 | accuracy, AUC |"]
 
 
+def test_the_scaling_profile_block_names_its_run_and_draws_its_kept_report(tmp_path):
+    import json
+
+    from quadtrav.docs.render import Reports, scaling_profile
+
+    def point(maps, accuracy):
+        return {"maps": maps, "cell": f"c{maps}", "seeds": 3,
+                "accuracy": {"mean": accuracy, "std": 0.01}, "auc": {"mean": 0.9, "std": 0.0},
+                "fpr": {"mean": 0.25, "std": 0.0}, "best_val_acc": {"mean": 0.84, "std": 0.0}}
+
+    kept = tmp_path / "scaling_profile"
+    kept.mkdir()
+    (kept / "scaling.json").write_text(json.dumps({"series": {
+        "baseline": {"points": [point(12, 0.80), point(240, 0.84)]},
+        "improved": {"points": [point(12, 0.81), point(240, 0.86)]}}}))
+    row = {"runs": 1, "busy_ms": 1}
+    (kept / "stage_times.json").write_text(json.dumps({"commit": "abcdef0123", "note": "n",
+        "stages": [{**row, "stage": "rollouts", "started_ms": 0, "ended_ms": 60_000},
+                   {**row, "stage": "scaling", "started_ms": 90_000, "ended_ms": 5_400_000}]}))
+    text = scaling_profile(Reports(tmp_path))
+    assert text.startswith("Run at abcdef0 (n); its stages took 90.0 min")
+    assert "| improved | 240 | `c240` | 86.0% ± 1.0 | 0.900 | 25.0% | 84.0% |" in text
+    assert "| 240 | +2.0 ± 0.8 | +0.000 ± 0.000 | accuracy |" in text
+
+
 def test_the_symmetry_pairs_are_grouped_by_where_the_robot_stands(tmp_path):
     import json
 

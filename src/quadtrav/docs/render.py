@@ -321,9 +321,31 @@ def study(reports: Reports) -> str:
 
 
 def scaling(reports: Reports) -> str:
-    """The training-map scaling curve (``reports/scaling.json``): the table, then the deep
-    network's lead at each size."""
+    """The training-map scaling curve of the default run (``reports/scaling.json``): the
+    table, then the deep network's lead at each size."""
     report = reports.json("scaling.json")
+    return f"{scaling_table(report)}\n\n{architecture_gap(report)}"
+
+
+def scaling_profile(reports: Reports) -> str:
+    """The scaling profile's run, kept beside the default's (``reports/scaling_profile/``:
+    its ``scaling.json`` and the ``quadtrav stage-times`` record of the run): which run made
+    it and what its stages took, the table, and the deep network's lead at each size."""
+    from quadtrav.stage_times import from_json
+
+    saved = reports.json("scaling_profile/stage_times.json")
+    rows = from_json(saved)
+    span = (max(r.ended_ms for r in rows) - min(r.started_ms for r in rows)) / 1000
+    note = f" ({saved['note']})" if saved.get("note") else ""
+    report = reports.json("scaling_profile/scaling.json")
+    return (f"Run at {saved['commit'][:7]}{note}; its stages took {_minutes(span)} "
+            f"(`quadtrav stage-times`).\n\n{scaling_table(report)}\n\n"
+            f"{architecture_gap(report)}")
+
+
+def scaling_table(report: dict[str, Any]) -> str:
+    """Per setup and number of maps: the cell's test accuracy (mean ± sd over seeds), AUC,
+    FPR and best val accuracy."""
     lines = ["| setup | maps | cell | test accuracy | test AUC | test FPR | best val |",
              "|---|---|---|---|---|---|---|"]
     for name, entry in report["series"].items():
@@ -333,7 +355,7 @@ def scaling(reports: Reports) -> str:
                          f"{100 * point['accuracy']['std']:.1f} | "
                          f"{point['auc']['mean']:.3f} | {_pct(point['fpr']['mean'])} | "
                          f"{_pct(point['best_val_acc']['mean'])} |")
-    return "\n".join(lines) + "\n\n" + architecture_gap(report)
+    return "\n".join(lines)
 
 
 def architecture_gap(report: dict[str, Any]) -> str:
@@ -368,6 +390,7 @@ BLOCKS: dict[str, Callable[[Reports], str]] = {
     "ablation": ablation, "navigation": navigation, "training": training,
     "map-benchmark": map_benchmark, "dataset": dataset, "envelope": envelope,
     "symmetry": symmetry, "study": study, "scaling": scaling,
+    "scaling-profile": scaling_profile,
 }
 
 
