@@ -120,6 +120,11 @@ def minutes(seconds: float) -> str:
     return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.1f} min"
 
 
+def span_s(rows: list[StageTime]) -> float:
+    """Seconds from the first row's start to the last row's end."""
+    return (max(r.ended_ms for r in rows) - min(r.started_ms for r in rows)) / 1000
+
+
 def table(rows: list[StageTime], grouped: bool = True) -> str:
     """A Markdown table of the rows; with ``grouped``, the ``ablation@*`` cells are one row
     (their runs summed) placed where the first of them started."""
@@ -134,7 +139,7 @@ def table(rows: list[StageTime], grouped: bool = True) -> str:
     lines = ["| stage | runs | wall time |", "|---|---|---|"]
     lines += [f"| {row.stage} | {row.runs} | {minutes(row.busy_ms / 1000)} |" for row in rows]
     if rows:
-        span = (max(r.ended_ms for r in rows) - min(r.started_ms for r in rows)) / 1000
+        span = span_s(rows)
         busy = sum(r.busy_ms for r in rows) / 1000
         lines.append(f"| all | {sum(r.runs for r in rows)} | {minutes(busy)} in stages, "
                      f"{minutes(span)} first start to last end |")

@@ -119,11 +119,11 @@ def stage_times(reports: Reports) -> str:
 
 def repro_time(reports: Reports) -> str:
     """`dvc repro`'s wall time in one sentence (``reports/stage_times.json``)."""
-    from quadtrav.stage_times import from_json
+    from quadtrav.stage_times import from_json, span_s
 
     saved = reports.json("stage_times.json")
     rows = from_json(saved)
-    span = (max(r.ended_ms for r in rows) - min(r.started_ms for r in rows)) / 1000
+    span = span_s(rows)
     probe = sum(r.busy_ms for r in rows if r.stage == "ceiling") / 1000
     day = datetime.fromtimestamp(min(r.started_ms for r in rows) / 1000, UTC).date()
     note = f", {saved['note']}" if saved.get("note") else ""
@@ -323,24 +323,26 @@ def study(reports: Reports) -> str:
 def scaling(reports: Reports) -> str:
     """The training-map scaling curve of the default run (``reports/scaling.json``): the
     table, then the deep network's lead at each size."""
-    report = reports.json("scaling.json")
-    return f"{scaling_table(report)}\n\n{architecture_gap(report)}"
+    return scaling_curve(reports.json("scaling.json"))
 
 
 def scaling_profile(reports: Reports) -> str:
     """The scaling profile's run, kept beside the default's (``reports/scaling_profile/``:
     its ``scaling.json`` and the ``quadtrav stage-times`` record of the run): which run made
     it and what its stages took, the table, and the deep network's lead at each size."""
-    from quadtrav.stage_times import from_json
+    from quadtrav.stage_times import from_json, span_s
 
     saved = reports.json("scaling_profile/stage_times.json")
-    rows = from_json(saved)
-    span = (max(r.ended_ms for r in rows) - min(r.started_ms for r in rows)) / 1000
     note = f" ({saved['note']})" if saved.get("note") else ""
-    report = reports.json("scaling_profile/scaling.json")
-    return (f"Run at {saved['commit'][:7]}{note}; its stages took {_minutes(span)} "
-            f"(`quadtrav stage-times`).\n\n{scaling_table(report)}\n\n"
-            f"{architecture_gap(report)}")
+    return (f"Run at {saved['commit'][:7]}{note}; its stages took "
+            f"{_minutes(span_s(from_json(saved)))} (`quadtrav stage-times`).\n\n"
+            f"{scaling_curve(reports.json('scaling_profile/scaling.json'))}")
+
+
+def scaling_curve(report: dict[str, Any]) -> str:
+    """A ``scaling.json`` as the docs show it: the table, then the deep network's lead at
+    each size."""
+    return f"{scaling_table(report)}\n\n{architecture_gap(report)}"
 
 
 def scaling_table(report: dict[str, Any]) -> str:
