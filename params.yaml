@@ -229,6 +229,10 @@ study:
     soft: {about: soft targets (the walks' success fraction p), mirror: true, target: soft}
     cosine-decay: {about: cosine learning rate and weight decay 1e-4, mirror: true,
       schedule: cosine, weight_decay: 0.0001}
+    heights-standard:
+      about: each patch less its mean, in units of its standard deviation
+      patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: standard}
+      mirror: true
   test_set: test
   threshold: 0.5
 protocols:

@@ -3,10 +3,10 @@
 # architecture and seed under the ablation's budget, chosen on val (study.json's "adopt"),
 # reported on test.
 #
-# Cost: one lever at 32 x 32 is 3 seeds x (baseline + improved) on 2 CPU cores: ~7 min on
-# the Intel development machine; on an AMD EPYC ~22 min with the test scoring (training
-# ~70 s + ~250-300 s; the four levers below took 91 min on 2026-12-22). The 48 x 48 patch
-# costs about twice that.
+# Cost: one lever at 32 x 32 is 3 seeds x (baseline + improved) on 2 CPU cores, with the
+# test scoring: ~7 min on the Intel development machine, 10-22 min on an AMD EPYC (the five
+# levers below took 51 min there on 2026-12-22, 14:46-15:38 UTC; the first four had taken
+# 91 min in an earlier session on the same kind of CPU). The 48 x 48 patch costs about twice.
 seeds: ${ablation.seeds}
 max_samples: ${ablation.max_samples}
 epoch_samples: ${ablation.epoch_samples}
@@ -35,14 +35,15 @@ levers:
     mirror: true
     schedule: cosine
     weight_decay: 1.0e-4
-  # Next, each a whole recipe too (the code is in and tested; not run yet: on 2 AMD EPYC
-  # cores one lever at 32 x 32 takes ~22 min, the 48 x 48 one about twice that):
-  # heights-standard:
-  #   about: each patch less its mean, in units of its standard deviation
-  #   # the seed paper's "each patch was normalized" read literally: it loses the patch's
-  #   # scale (a 3x steeper ramp gives the same patch), floored at 1 cm so flat stays flat
-  #   patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: standard}
-  #   mirror: true
+  heights-standard:
+    about: each patch less its mean, in units of its standard deviation
+    # the seed paper's "each patch was normalized" read literally: it loses the patch's
+    # scale (a 3x steeper ramp gives the same patch), floored at 1 cm so flat stays flat
+    patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: standard}
+    mirror: true
+  # Next, a whole recipe too (the code is in and tested; not run yet: on 2 AMD EPYC cores
+  # about twice a 32 x 32 lever's time; uncommenting it trains only its own seeds where
+  # data/study is kept):
   # ahead-1.9m-48:
   #   about: the patch reaching 1.9 m ahead at the map's 0.05 m (48 x 48)
   #   # 0.5 m behind to 1.9 m ahead and 1.2 m to each side: the ground that decides a label
