@@ -233,6 +233,10 @@ study:
       about: each patch less its mean, in units of its standard deviation
       patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: standard}
       mirror: true
+    ahead-1.9m-48:
+      about: the patch reaching 1.9 m ahead at the map's 0.05 m (48 x 48)
+      patch: {size: 48, side_m: 2.4, ahead_m: 0.7, heights: base}
+      mirror: true
   test_set: test
   threshold: 0.5
 protocols:

@@ -41,15 +41,12 @@ levers:
     # scale (a 3x steeper ramp gives the same patch), floored at 1 cm so flat stays flat
     patch: {size: 32, side_m: 1.6, ahead_m: 0.3, heights: standard}
     mirror: true
-  # Next, a whole recipe too (the code is in and tested; not run yet: on 2 AMD EPYC cores
-  # about twice a 32 x 32 lever's time; uncommenting it trains only its own seeds where
-  # data/study is kept):
-  # ahead-1.9m-48:
-  #   about: the patch reaching 1.9 m ahead at the map's 0.05 m (48 x 48)
-  #   # 0.5 m behind to 1.9 m ahead and 1.2 m to each side: the ground that decides a label
-  #   # (up to about 1.3 m ahead) and beyond. Resized to 32 x 32 instead (0.075 m) it lost
-  #   # for both setups at a62ab31 (reports/study.json there: -1.1 +- 1.0 and -0.4 +- 0.2)
-  #   patch: {size: 48, side_m: 2.4, ahead_m: 0.7, heights: base}
-  #   mirror: true
+  ahead-1.9m-48:
+    about: the patch reaching 1.9 m ahead at the map's 0.05 m (48 x 48)
+    # 0.5 m behind to 1.9 m ahead and 1.2 m to each side: the ground that decides a label
+    # (up to about 1.3 m ahead) and beyond. Resized to 32 x 32 instead (0.075 m) it lost
+    # for both setups at a62ab31 (reports/study.json there: -1.1 +- 1.0 and -0.4 +- 0.2)
+    patch: {size: 48, side_m: 2.4, ahead_m: 0.7, heights: base}
+    mirror: true
 test_set: ${evaluate.test_set}
 threshold: ${evaluate.threshold}
