@@ -6,7 +6,8 @@
 # Cost: one lever at 32 x 32 is 3 seeds x (baseline + improved) on 2 CPU cores, with the
 # test scoring: ~7 min on the Intel development machine, 10-22 min on an AMD EPYC (the five
 # levers below took 51 min there on 2026-12-22, 14:46-15:38 UTC; the first four had taken
-# 91 min in an earlier session on the same kind of CPU). The 48 x 48 patch costs about twice.
+# 91 min in an earlier session on the same kind of CPU). The 48 x 48 lever took 47 min, the
+# deep CNN 5.7x slower a seed than at 32 x 32.
 seeds: ${ablation.seeds}
 max_samples: ${ablation.max_samples}
 epoch_samples: ${ablation.epoch_samples}
