@@ -6,7 +6,9 @@ import pytest
 
 from quadtrav.navigate.closed_loop import OUTCOMES
 from quadtrav.navigate.statistics import (
+    adjust_comparisons,
     compare,
+    holm,
     mcnemar_clustered,
     mcnemar_exact,
     paired_bootstrap,
@@ -99,3 +101,36 @@ def test_pairs_to_compare():
         ("geometric", "none"), ("baseline", "none"), ("improved", "none"),
         ("improved", "geometric"), ("improved", "baseline")]
     assert pairs_to_compare(["geometric"]) == []
+
+
+def test_holm_on_a_hand_made_list():
+    # sorted 0.01, 0.02, 0.03, 0.04 times 4, 3, 2, 1 -> 0.04, 0.06, 0.06, 0.04 -> the running
+    # maximum 0.04, 0.06, 0.06, 0.06, returned in the input's order
+    assert holm([0.03, 0.01, 0.04, 0.02]) == pytest.approx([0.06, 0.04, 0.06, 0.06])
+    assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])      # capped at 1, then monotone
+    assert holm([0.2]) == pytest.approx([0.2])                 # one test: unchanged
+    assert holm([]) == []
+    with pytest.raises(ValueError, match="p-values"):
+        holm([0.1, 1.5])
+
+
+def test_holm_rejects_less_than_each_test_alone():
+    # every p below 0.05 alone; after adjustment only the smallest two stay below it
+    adjusted = holm([0.001, 0.012, 0.03, 0.04])
+    assert [a < 0.05 for a in adjusted] == [True, True, False, False]
+
+
+def test_adjust_comparisons_marks_what_survives_per_outcome():
+    def comparison(first: str, p_success: float, p_spl: float) -> dict:
+        return {"first": first, "second": "none",
+                "success": {"p": 0.5, "clustered": {"p": p_success}}, "spl": {"p": p_spl}}
+
+    given = [comparison("a", 0.001, 0.2), comparison("b", 0.04, 0.01),
+             comparison("c", 0.02, 0.03)]
+    out = adjust_comparisons(given)
+    assert [c["success"]["clustered"]["p_holm"] for c in out] == pytest.approx(
+        [0.003, 0.04, 0.04])
+    assert [c["success"]["clustered"]["survives"] for c in out] == [True, True, True]
+    assert [c["spl"]["p_holm"] for c in out] == pytest.approx([0.2, 0.03, 0.06])
+    assert [c["spl"]["survives"] for c in out] == [False, True, False]
+    assert "p_holm" not in given[0]["success"]["clustered"]   # the input is left as it was

@@ -24,7 +24,8 @@ guide's improvisations), ``reports/navigation.json`` (DVC metrics, per source: e
 success rate with its Wilson interval, falls, stuck, timeouts, left_map, mean time to goal
 and path / straight-line ratio over the successes, SPL, guide fallbacks; and the paired
 comparisons of :mod:`quadtrav.navigate.statistics`: every source against goal-only, the
-improved CNN against the geometric map and against the baseline CNN),
+improved CNN against the geometric map and against the baseline CNN, each p also
+Holm-adjusted over the comparisons; ``terrains`` counts the terrains that hold episodes),
 ``reports/navigation.md`` (the tables) and ``reports/navigation/<terrain>.png`` (per
 source, its calibrated P map, and each episode's start, goal and path ending in a mark for
 its outcome). SPL (Anderson et al. 2018) is the
@@ -55,7 +56,14 @@ from quadtrav.navigate.closed_loop import OUTCOMES, Limits, navigate_terrain
 from quadtrav.navigate.config import NONE, NavigateConfig, navigate_config
 from quadtrav.navigate.dwa_config import DWAConfig, dwa_config
 from quadtrav.navigate.episodes import occupancy, sample_episodes
-from quadtrav.navigate.statistics import compare, pairs_to_compare, source_metrics, spl
+from quadtrav.navigate.statistics import (
+    HOLM_LEVEL,
+    adjust_comparisons,
+    compare,
+    pairs_to_compare,
+    source_metrics,
+    spl,
+)
 from quadtrav.parallel import worker_pool
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
@@ -190,8 +198,9 @@ def table(summary: dict) -> str:
 def comparison_table(comparisons: list[dict]) -> str:
     """The markdown table of the paired comparisons."""
     head = ["comparison", "episodes (terrains)", "success", "only first / only second",
-            "clustered McNemar p", "success difference [95% CI], terrain bootstrap p",
-            "exact McNemar p (unclustered)", "SPL difference [95% CI]", "SPL bootstrap p"]
+            "clustered McNemar p", "Holm-adjusted p", "success difference [95% CI], terrain "
+            "bootstrap p", "exact McNemar p (unclustered)", "SPL difference [95% CI]",
+            "SPL bootstrap p", "SPL Holm-adjusted p"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in comparisons:
         ok, path = c["success"], c["spl"]
@@ -200,19 +209,50 @@ def comparison_table(comparisons: list[dict]) -> str:
             f"{c['first']} vs {c['second']}", f"{c['episodes']} ({c['terrains']})",
             f"{100 * ok['first']:.0f}% vs {100 * ok['second']:.0f}%",
             f"{ok['only_first']} / {ok['only_second']}", f"{ok['clustered']['p']:.3g}",
+            _holm_cell(ok["clustered"]),
             f"{100 * boot['mean']:+.1f} pt [{100 * boot['ci95_low']:+.1f}, "
             f"{100 * boot['ci95_high']:+.1f}], p {boot['p']:.3g}",
             f"{ok['p']:.3g}",
             f"{path['mean']:+.3f} [{path['ci95_low']:+.3f}, {path['ci95_high']:+.3f}]",
-            f"{path['p']:.3g}"]) + " |")
+            f"{path['p']:.3g}", _holm_cell(path)]) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _holm_cell(test: dict) -> str:
+    """A Holm-adjusted p, in bold where the comparison survives the adjustment."""
+    if "p_holm" not in test:
+        return "–"
+    return f"**{test['p_holm']:.3g}**" if test["survives"] else f"{test['p_holm']:.3g}"
+
+
+def surviving(comparisons: list[dict]) -> str:
+    """Which comparisons pass the level after Holm's adjustment, per outcome, in words."""
+    def names(outcome: str) -> str:
+        passed = [f"{c['first']} vs {c['second']}" for c in comparisons
+                  if (c["success"]["clustered"] if outcome == "success" else c["spl"])
+                  .get("survives")]
+        return ", ".join(passed) if passed else "none"
+
+    return (f"After Holm's adjustment over the {len(comparisons)} comparisons (family-wise "
+            f"level {HOLM_LEVEL:g}, one family per outcome), these survive: on success "
+            f"(clustered McNemar), {names('success')}; on SPL, {names('spl')}.")
+
+
+def _without(summary: dict) -> str:
+    """The terrains of the set where no start-goal pair was found, in parentheses."""
+    missing = summary.get("terrains_without_episodes") or []
+    if not missing:
+        return ""
+    return (f" ({summary['terrains_in_set']} in the set; no start-goal pair was found on "
+            + ", ".join(f"`{name}`" for name in missing) + ")")
 
 
 def report_text(summary: dict) -> str:
     return (
         "# Closed-loop navigation\n\n"
-        f"{summary['episodes_per_source']} episodes per cost source on "
-        f"{summary['terrains']} terrains of the `{summary['terrain_set']}` set (start-goal "
+        f"{summary['episodes_per_source']} episodes per cost source on the "
+        f"{summary['terrains']} terrains of the `{summary['terrain_set']}` set that hold "
+        f"episodes{_without(summary)} (start-goal "
         "pairs from the heightmap's geometry alone, the same for every source; those whose "
         "straight line crosses an obstacle first), the MuJoCo quadruped following the DWA "
         "planner at 10 Hz, guided by a global path on the map for map sources, on "
@@ -238,8 +278,12 @@ def report_text(summary: dict) -> str:
         "every episode as independent, beside them as the unclustered figure. SPL: mean "
         "per-episode difference (first minus second), its 95% interval and two-sided p "
         f"from the same bootstrap over terrains ({BOOTSTRAP_RESAMPLES} resamples; p is "
-        "(k + 1) / (B + 1) for k of B resamples past 0, doubled, so never 0).\n\n"
+        "(k + 1) / (B + 1) for k of B resamples past 0, doubled, so never 0). Several "
+        "comparisons are made at once, so each outcome's p-values are also adjusted by "
+        "Holm's step-down method over the comparisons below (bold: below 0.05 after "
+        "adjustment).\n\n"
         + comparison_table(summary["comparisons"])
+        + ("\n" + surviving(summary["comparisons"]) + "\n" if summary["comparisons"] else "")
         + (("\n## Planner settings chosen on `" + summary["tuning"]["set"] + "`\n\n"
             "Every combination of the candidates (`navigate.tune`) walked the "
             f"`{summary['tuning']['set']}` episodes with every map source; the highest "
@@ -420,9 +464,14 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     elapsed = time.perf_counter() - started
     records = [r for result in results for r in result["episodes"]]
     per_source = {s: metrics([r for r in records if r["source"] == s]) for s in nav.sources}
-    comparisons = [compare(records, a, b, BOOTSTRAP_RESAMPLES, nav.seed)
-                   for a, b in pairs_to_compare(nav.sources, NONE)] if records else []
-    summary = {"terrain_set": nav.terrain_set, "terrains": len(results),
+    comparisons = adjust_comparisons([compare(records, a, b, BOOTSTRAP_RESAMPLES, nav.seed)
+                                      for a, b in pairs_to_compare(nav.sources, NONE)]
+                                     ) if records else []
+    walked = sorted({r["terrain"] for r in records})
+    summary = {"terrain_set": nav.terrain_set, "terrains": len(walked),
+               "terrains_in_set": len(results),
+               "terrains_without_episodes": sorted({result["terrain"] for result in results}
+                                                   - set(walked)),
                "episodes_per_source": per_source[nav.sources[0]]["episodes"],
                "planner": {"reject_below": dwa.reject_below, "risk_gain": dwa.risk_gain},
                "tuning": tuning, "sources": per_source, "comparisons": comparisons,
@@ -457,7 +506,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         mlflow.log_artifact(str(episodes_file))
     print(table(summary), end="")
     print(comparison_table(comparisons), end="")
-    print(f"navigate: {len(records)} episodes on {len(results)} terrains in {elapsed:.0f} s "
+    print(f"navigate: {len(records)} episodes on {len(walked)} terrains in {elapsed:.0f} s "
           f"wall (tuning included) -> {summary_file}")
     return summary
 

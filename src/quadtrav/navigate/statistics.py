@@ -17,6 +17,13 @@ independent units, and both tests that decide cluster on terrain:
   ``min(1, 2 (k + 1) / (B + 1))`` for k of B resamples on the far side of 0 (never 0: B
   resamples cannot show a p below 1 / (B + 1)).
 
+Several comparisons are reported at once, so each test's p is also given adjusted for
+multiplicity by Holm's step-down method (Holm 1979, "A simple sequentially rejective
+multiple test procedure", Scandinavian Journal of Statistics 6), over the comparisons of one
+report and one outcome (success, SPL): :func:`holm`, :func:`adjust_comparisons`. A
+comparison *survives* when its adjusted p is below the level (0.05), which holds the chance
+of any false claim among them at that level.
+
 A record is a dict with at least ``source``, ``terrain``, ``episode`` (its index on the
 terrain), ``outcome`` (:data:`quadtrav.navigate.closed_loop.OUTCOMES`), ``time_s``,
 ``path_m``, ``straight_m`` and ``geodesic_m``.
@@ -171,3 +178,40 @@ def pairs_to_compare(sources: Sequence[str], none: str = "none",
     geometric map and against the baseline CNN, where those sources are configured."""
     out = [(s, none) for s in sources if s != none] if none in sources else []
     return out + [pair for pair in pairs if all(s in sources for s in pair)]
+
+
+def holm(pvalues: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values, in the input's order: sorted ascending, the k-th
+    smallest (k from 0) times ``m - k``, made non-decreasing along the sort and capped at 1.
+    Rejecting where the adjusted p is below a level holds the family-wise error at it."""
+    p = np.asarray(pvalues, np.float64)
+    if p.ndim != 1 or np.any((p < 0) | (p > 1)) or np.isnan(p).any():
+        raise ValueError(f"p-values must be a list of numbers in [0, 1], got {list(pvalues)}")
+    m = len(p)
+    order = np.argsort(p, kind="stable")
+    stepped = np.maximum.accumulate(np.minimum(1.0, (m - np.arange(m)) * p[order]))
+    adjusted = np.empty(m)
+    adjusted[order] = stepped
+    return [float(v) for v in adjusted]
+
+
+HOLM_LEVEL = 0.05
+"""The family-wise level a comparison must pass after Holm's adjustment to survive."""
+
+
+def adjust_comparisons(comparisons: list[dict], level: float = HOLM_LEVEL) -> list[dict]:
+    """The comparisons of :func:`compare` with Holm-adjusted p-values added, one family per
+    outcome: the clustered McNemar p of success (``success.clustered.p_holm``) and the
+    bootstrap p of SPL (``spl.p_holm``), each with ``survives`` (adjusted p below
+    ``level``)."""
+    out = [{**c, "success": {**c["success"], "clustered": dict(c["success"]["clustered"])},
+            "spl": dict(c["spl"])} for c in comparisons]
+    if not out:
+        return out
+    for adjusted, c in zip(holm([c["success"]["clustered"]["p"] for c in out]), out,
+                           strict=True):
+        c["success"]["clustered"].update(p_holm=round(adjusted, 4),
+                                         survives=bool(adjusted < level))
+    for adjusted, c in zip(holm([c["spl"]["p"] for c in out]), out, strict=True):
+        c["spl"].update(p_holm=round(adjusted, 4), survives=bool(adjusted < level))
+    return out
