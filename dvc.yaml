@@ -324,13 +324,13 @@ stages:
         - reports/ablation/${key}.json:
             cache: false
   protocols:
-    # the paper's two setups (ablation cells) under four evaluation protocols: held-out
-    # terrains, held-out trajectories, a random patch split, the patch split with test as
-    # validation (conf/protocols/default.yaml)
+    # the paper's two setups under four evaluation protocols (held-out terrains, held-out
+    # trajectories, a random patch split, the patch split with test as validation), every
+    # run trained to its own validation plateau by one budget rule, with a memorizer and
+    # the leakage of each split beside them (conf/protocols/default.yaml)
     cmd: python -m quadtrav.protocols
     deps:
       - data/datasets
-      - data/ablation   # the held-out terrains protocol scores the cells' own seeds
       - src/quadtrav/__init__.py
       - src/quadtrav/atomic.py
       - src/quadtrav/config.py
@@ -366,7 +366,7 @@ stages:
       - src/quadtrav/train/stage.py
     params:
       - protocols
-      - ablation
+      - ablation.cells    # a setup names a cell: its model, training set and optimizer
       - models
       - optimizers
       - train
@@ -375,12 +375,18 @@ stages:
       - evaluate.paper
     outs:
       - data/protocols:
-          persist: true   # seeds already trained are kept: an interrupted stage resumes
+          persist: true   # runs already trained are kept: an interrupted stage resumes
+      - reports/protocols/curves.csv:
+          cache: false
     metrics:
       - reports/protocols.json:
           cache: false
     plots:
       - reports/protocols.png:
+          cache: false
+      - reports/protocols/curves.png:
+          cache: false
+      - reports/protocols/leakage.png:
           cache: false
   evaluate:
     cmd: python -m quadtrav.evaluate

@@ -244,7 +244,15 @@ protocols:
   protocols: [terrains, trajectories, patches, patches_test_as_val]
   holdout_share: 0.2
   fractions: [0.8, 0.1, 0.1]
-  leakage: {xy_m: 0.05, yaw_deg: 5.0}
+  budget: {checks_per_pass: 4, patience_passes: 2, max_passes: 30}
+  seeds: [0, 1, 2]
+  train_scored: 10000
+  workers: 0
+  leakage:
+    radii_m: [0.025, 0.05, 0.1]
+    yaw_deg: 5.0
+    reference_m: 0.05
+  memorizer: {metres_per_degree: 0.01, content_queries: 2000}
   bootstrap: 1000
   seed: 0
 evaluate:

@@ -45,7 +45,10 @@ def tiny_pipeline_params(root: Path) -> str:
     cfg.experiment.merge_with({"max_samples": 1000, "epoch_samples": 500})
     cfg.protocols.setups = OmegaConf.create({"baseline": "baseline-tiny",
                                              "improved": "improved-tiny"})
-    cfg.protocols.bootstrap = 20
+    cfg.protocols.merge_with({"seeds": [0], "bootstrap": 20, "workers": 1, "train_scored": 200,
+                              "budget": {"checks_per_pass": 1, "patience_passes": 1,
+                                         "max_passes": 2},
+                              "memorizer": {"content_queries": 50}})
     cfg.ceiling.merge_with({"sets": ["test"], "poses": 8, "repeats": 2, "bootstrap": 20,
                             "workers": 1})
     cfg.study.merge_with({"seeds": [0], "max_samples": 1000, "epoch_samples": 500})

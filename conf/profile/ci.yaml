@@ -57,8 +57,16 @@ experiment:                   # the `experiment` stage (dvc exp grids): the CI a
   max_samples: 20000          # budget (conf/ablation/ci.yaml), so it checks the stage runs
   epoch_samples: 10000
 
-protocols:                    # the CI ablation's two cells under every protocol, 3 seeds
-  bootstrap: 200              # each at the CI grid's budget: 12 short runs, ~3 min
+protocols:                    # the CI ablation's two cells under every protocol, one seed,
+  seeds: [0]                  # to a plateau of at most 3 passes checked every half pass:
+  budget:                     # 6 short runs, two at a time
+    checks_per_pass: 2
+    patience_passes: 1
+    max_passes: 3
+  train_scored: 2000
+  memorizer:
+    content_queries: 300
+  bootstrap: 200
 
 ceiling:
   sets: [test]                # the approach probe on the 8 test terrains only,

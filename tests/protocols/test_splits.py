@@ -1,4 +1,4 @@
-"""How the protocols split a set, and the leakage of a split, on hand-made sets."""
+"""How the protocols split a set, on hand-made sets."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from quadtrav.dataset.records import PatchSet
-from quadtrav.protocols.splits import leakage, patch_split, trajectory_split
+from quadtrav.protocols.splits import patch_split, trajectory_split
 
 STEP = 0.0225  # metres between samples of a walk at 0.45 m/s and 20 Hz
 
@@ -70,30 +70,3 @@ def test_patch_split_is_seeded_disjoint_and_sized():
     assert (len(split.train), len(split.val), len(split.test)) == (800, 100, 100)
     np.testing.assert_array_equal(patch_split(1000, [0.8, 0.1, 0.1], seed=1).val, split.val)
     assert not np.array_equal(patch_split(1000, [0.8, 0.1, 0.1], seed=2).val, split.val)
-
-
-def test_leakage_counts_the_test_patches_with_a_near_copy_in_training():
-    train = walked_set(maps=1, starts=1, repeats=1, samples=5)
-    far = walked_set(maps=1, starts=1, repeats=1, samples=4)
-    far.pose[:, 1] += 5.0  # four patches 5 m away from every training patch
-    assert leakage(train, far, 0.05, 5.0) == 0.0
-    far.pose[0] = train.pose[2] + np.array([0.03, 0.0, np.radians(4.0)])  # one near-copy
-    assert leakage(train, far, 0.05, 5.0) == pytest.approx(1 / 4)
-    turned = far.subset(np.arange(4))
-    turned.pose[0, 2] = np.radians(20.0)  # the same place, heading 20 degrees off
-    assert leakage(train, turned, 0.05, 5.0) == 0.0
-    elsewhere = far.subset(np.arange(4))
-    elsewhere.meta["terrains"] = ["another map"]  # the same coordinates on another map
-    assert leakage(train, elsewhere, 0.05, 5.0) == 0.0
-
-
-def test_a_random_patch_split_leaks_where_a_trajectory_split_does_not():
-    patch_set = walked_set(starts=10, repeats=1)
-    by_walk = trajectory_split(patch_set, 0.2, seed=0)
-    by_patch = patch_split(len(patch_set), [0.8, 0.1, 0.1], seed=0)
-
-    def leaked(split) -> float:
-        return leakage(patch_set.subset(split.train), patch_set.subset(split.test), 0.05, 5.0)
-
-    assert leaked(by_walk) == 0.0  # starts lie a metre apart
-    assert leaked(by_patch) > 0.9  # a neighbour 2.25 cm away is almost always in training

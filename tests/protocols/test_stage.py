@@ -1,25 +1,30 @@
-"""The protocols stage on a tiny synthetic project: every protocol trained and reported,
-the leakage of each split, and a rerun that trains nothing."""
+"""The protocols stage on a tiny synthetic project: every protocol trained to its plateau and
+reported with its curve, leakage and memorizer; side by side as one at a time; a rerun that
+trains nothing."""
 
 from __future__ import annotations
 
+import csv
 import json
+import shutil
 from pathlib import Path
 
 import pytest
 
-from quadtrav.ablation.stage import run as run_ablation
 from quadtrav.dataset.records import PatchSet
 from quadtrav.errors import QuadtravError
 from quadtrav.protocols.config import PROTOCOLS
+from quadtrav.protocols.runs import pick_checks
 from quadtrav.protocols.stage import run
 
 from ..train.conftest import synthetic_set, tiny_params
 from .test_splits import walked_set
 
 CELL = "baseline-train12-adadelta"
-GRID = ["ablation.seeds=[0,1]", "ablation.max_samples=1200", "ablation.epoch_samples=600",
-        f"protocols.setups={{baseline: {CELL}}}", "protocols.bootstrap=50"]
+GRID = [f"protocols.setups={{baseline: {CELL}}}", "protocols.seeds=[0,1]",
+        "protocols.budget={checks_per_pass: 2, patience_passes: 1, max_passes: 3}",
+        "protocols.train_scored=100", "protocols.memorizer.content_queries=50",
+        "protocols.bootstrap=50"]
 
 
 def walked_synthetic(name: str, seed: int, starts: int) -> PatchSet:
@@ -44,31 +49,80 @@ def project(tmp_path: Path) -> Path:
     return root
 
 
+def test_each_protocol_picks_its_check_by_its_own_rule():
+    rows = [{"check": 1, "val_acc": 0.80, "test_acc": 0.70},
+            {"check": 2, "val_acc": 0.85, "test_acc": 0.90},
+            {"check": 3, "val_acc": 0.85, "test_acc": 0.95},  # ties the best val: the first
+            {"check": 4, "val_acc": 0.84, "test_acc": 0.95}]  # ties the best test: the first
+    assert pick_checks(rows, ["patches", "patches_test_as_val", "terrains"]) == {
+        "patches": 2, "patches_test_as_val": 3, "terrains": 2}
+    with pytest.raises(ValueError, match="no check"):
+        pick_checks([], ["patches"])
+
+
 @pytest.mark.slow
-def test_every_protocol_is_trained_scored_and_resumed(project, monkeypatch, capsys):
+def test_every_protocol_is_trained_to_its_plateau_scored_and_resumed(project, monkeypatch,
+                                                                      capsys):
     monkeypatch.chdir(project)
-    run_ablation(CELL, overrides=GRID)
-    result = run(overrides=GRID)
+    result = run(overrides=[*GRID, "protocols.workers=1"])
     report = json.loads(Path("reports/protocols.json").read_text())
     assert report == json.loads(json.dumps(result))
+    assert report["budget"] == {"checks_per_pass": 2, "patience_passes": 1, "max_passes": 3}
     rows = report["setups"]["baseline"]["protocols"]
     assert set(rows) == set(PROTOCOLS)
     for protocol, row in rows.items():
         assert set(row["per_seed"]) == {"s0", "s1"}
         low, high = row["accuracy_interval"]
         assert 0.0 <= low <= row["mean"]["accuracy"] <= high <= 1.0, protocol
-    assert rows["terrains"]["leakage"] == 0.0  # other maps
-    assert rows["trajectories"]["leakage"] == 0.0  # starts a metre apart, repeats 1 cm
-    assert rows["patches"]["leakage"] > 0.9  # the neighbours of a test patch train
-    assert rows["patches"]["test_samples"] == rows["patches_test_as_val"]["test_samples"]
-    for seed in ("s0", "s1"):  # test as validation picks the epoch best on test
+        for seed in row["per_seed"].values():
+            assert 1 <= seed["check"] <= seed["checks_run"] <= 6  # 3 passes, 2 checks each
+            assert seed["passes"] == pytest.approx(seed["check"] / 2, abs=0.01)
+    leak = {p: rows[p]["leakage"]["radii_m"] for p in PROTOCOLS}
+    assert leak["terrains"] == {"0.025": 0.0, "0.05": 0.0, "0.1": 0.0}  # other maps
+    assert leak["trajectories"]["0.1"] == 0.0  # starts a metre apart, repeats 1 cm
+    assert leak["patches"]["0.025"] > 0.9  # the neighbours of a test patch train
+    assert rows["terrains"]["memorizer"]["pose"]["coverage"] == 0.0  # no map in common
+    assert rows["patches"]["memorizer"]["pose"]["coverage"] == 1.0
+    assert rows["patches"]["memorizer"]["content"]["queries"] == 50
+    with Path("reports/protocols/curves.csv").open() as handle:
+        curve = list(csv.DictReader(handle))
+    for split in ("terrains", "trajectories", "patches"):
+        for seed in ("0", "1"):
+            checks = [r for r in curve if r["split"] == split and r["seed"] == seed]
+            assert [int(r["check"]) for r in checks] == list(range(1, len(checks) + 1))
+            for protocol in PROTOCOLS:
+                if protocol.startswith(split):  # its pick follows its rule on the curve
+                    key = "test_acc" if protocol == "patches_test_as_val" else "val_acc"
+                    best = max(float(r[key]) for r in checks)
+                    first = next(int(r["check"]) for r in checks if float(r[key]) == best)
+                    assert rows[protocol]["per_seed"][f"s{seed}"]["check"] == first
+    for seed in ("s0", "s1"):  # test as validation picks the check best on test
         assert (rows["patches_test_as_val"]["per_seed"][seed]["accuracy"]
                 >= rows["patches"]["per_seed"][seed]["accuracy"])
-    assert Path("reports/protocols.png").stat().st_size > 10_000
+    for figure in ("protocols.png", "protocols/curves.png", "protocols/leakage.png"):
+        assert Path("reports", figure).stat().st_size > 10_000, figure
     capsys.readouterr()
-    run(overrides=GRID)  # everything kept: nothing trains again
+    run(overrides=[*GRID, "protocols.workers=1"])  # everything kept: nothing trains again
     out = capsys.readouterr().out
-    assert "training" not in out and out.count("done before, kept") == 4
+    assert "training on" not in out and out.count("done before, kept") == 6
+
+
+@pytest.mark.slow
+def test_side_by_side_trains_the_same_runs_as_one_after_another(project, monkeypatch,
+                                                                 tmp_path):
+    twin = tmp_path / "twin"
+    shutil.copytree(project, twin)
+    monkeypatch.chdir(project)
+    alone = run(overrides=[*GRID, "protocols.workers=1"])
+    monkeypatch.chdir(twin)
+    together = run(overrides=[*GRID, "protocols.workers=2"])  # one torch thread each, as
+    for protocol in PROTOCOLS:                                # tiny_params has it alone
+        a = alone["setups"]["baseline"]["protocols"][protocol]["per_seed"]
+        b = together["setups"]["baseline"]["protocols"][protocol]["per_seed"]
+        assert {s: {k: v for k, v in r.items() if k != "wall_s"} for s, r in a.items()} == \
+            {s: {k: v for k, v in r.items() if k != "wall_s"} for s, r in b.items()}
+    assert (Path("reports/protocols/curves.csv").read_text()
+            == (project / "reports/protocols/curves.csv").read_text())
 
 
 def test_a_setup_that_names_no_cell_is_one_error(project, monkeypatch):
@@ -81,3 +135,9 @@ def test_an_unknown_protocol_is_one_error(project, monkeypatch):
     monkeypatch.chdir(project)
     with pytest.raises(QuadtravError, match="random is not one"):
         run(overrides=["protocols.protocols=[terrains,random]"])
+
+
+def test_a_bad_budget_is_one_error(project, monkeypatch):
+    monkeypatch.chdir(project)
+    with pytest.raises(QuadtravError, match="protocols.budget.patience_passes"):
+        run(overrides=["protocols.budget.patience_passes=40"])

@@ -7,9 +7,8 @@ three disjoint, sorted arrays of row indices (train, validation, test):
   its repeats stay on one side, so every sample of one trial is on one side too;
 - :func:`patch_split` shuffles the patches themselves, whatever map or trial they are from.
 
-:func:`leakage` measures what a split lets through: the share of test patches that have a
-training patch of the same map within a few centimetres and degrees, a near-copy whose
-outcome ahead is most likely the same.
+What a split lets through (near-copies of test patches among the training ones) is
+measured by :mod:`quadtrav.protocols.memory`.
 """
 
 from __future__ import annotations
@@ -17,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from quadtrav.dataset.records import PatchSet
 
@@ -61,22 +59,3 @@ def patch_split(n: int, fractions: list[float], seed: int) -> Split:
     order = np.random.default_rng(seed).permutation(n)
     cuts = np.rint(np.cumsum(shares)[:2] * n).astype(int)
     return Split(*(np.sort(part) for part in np.split(order, cuts)))
-
-
-def leakage(train: PatchSet, test: PatchSet, xy_m: float, yaw_deg: float) -> float:
-    """The share of ``test``'s patches that have a patch of ``train`` taken on the same map
-    (by terrain name) with the base within ``xy_m`` and the heading within ``yaw_deg``."""
-    if len(test) == 0:
-        return float("nan")
-    train_maps = np.asarray(train.meta["terrains"])[train.terrain]
-    test_maps = np.asarray(test.meta["terrains"])[test.terrain]
-    leaked = np.zeros(len(test), bool)
-    for name in np.intersect1d(np.unique(train_maps), np.unique(test_maps)):
-        a = np.flatnonzero(test_maps == name)
-        b = np.flatnonzero(train_maps == name)
-        pairs = cKDTree(test.pose[a, :2].astype(np.float64)).sparse_distance_matrix(
-            cKDTree(train.pose[b, :2].astype(np.float64)), xy_m, output_type="ndarray")
-        i, j = pairs["i"], pairs["j"]
-        turn = np.abs((test.pose[a[i], 2] - train.pose[b[j], 2] + np.pi) % (2 * np.pi) - np.pi)
-        leaked[a[i[turn <= np.radians(yaw_deg)]]] = True
-    return float(leaked.mean())

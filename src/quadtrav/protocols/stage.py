@@ -1,68 +1,98 @@
-"""The ``protocols`` stage: the paper's two setups under four evaluation protocols.
+"""The ``protocols`` stage: the paper's two setups under four evaluation protocols, each
+trained to its own plateau, with a memorizer beside them.
 
     python -m quadtrav.protocols [--params params.yaml] [key=value ...]
 
 The paper does not say how its test set was drawn. Each setup of ``protocols.setups`` (an
-ablation cell: architecture, training set, optimizer, the grid's budget and seeds) is
-trained and scored under each protocol of ``protocols.protocols``
-(``conf/protocols/default.yaml`` describes them): held-out terrains (the cell's own seeds,
-``data/ablation/``, on the held-out test set), held-out trajectories, a random patch split,
-and the patch split with its test part also the validation data. Every run stops early on
-its own protocol's validation data, as the grid's runs do on ``val``.
+ablation cell's architecture, training set and optimizer) is trained and scored under each
+protocol of ``protocols.protocols`` (``conf/protocols/default.yaml`` describes them):
+held-out terrains (the whole training set, validated on ``train.val_set``, scored on the
+held-out ``evaluate.test_set``), held-out trajectories, a random patch split, and the patch
+split with its test part also picking the check. Every run of every protocol follows one
+budget rule, ``protocols.budget`` (:mod:`quadtrav.protocols.runs`): a check every quarter
+pass over its own training part, stopping once its own validation accuracy has not improved
+for two passes, at most thirty, each seed of ``protocols.seeds`` to its own plateau. A
+random patch split rewards memorising near-copies, and memorising takes passes: a fixed
+small budget would understate it.
 
-``patches`` and ``patches_test_as_val`` train on the same split with the same seed, so their
-weights follow one path; one run serves both: after each validation pass the test split is
-scored (:class:`~quadtrav.train.callbacks.SetScorer`), ``patches`` reports the epoch its
-validation split picks and ``patches_test_as_val`` the epoch the test split picks. That is
-the same as training twice while early stopping does not end the run before its budget (the
-grid's: two checks, patience 2); a run that stopped early says so (``stopped_early``).
+Beside the CNNs, on each protocol's own split, a **memorizer** that learns nothing
+(:mod:`quadtrav.protocols.memory`): each test patch takes the label of its nearest training
+patch of the same map in pose space (heading scaled in, ``protocols.memorizer``), and, on a
+seeded subsample, of its nearest training patch by height content. And the **leakage** of
+each split at every radius of ``protocols.leakage`` with the distribution of the
+nearest-neighbour distance.
 
-Writes ``reports/protocols.json`` (DVC metrics): per setup and protocol, each seed's test
-accuracy with a 95% interval (a bootstrap over the test split's terrains), AUC and FPR,
-their mean and sd over seeds, the split's sizes and its **leakage**: the share of test
-patches with a training patch of the same map within ``protocols.leakage`` (5 cm and 5
-degrees). And ``reports/protocols.png``. Each seed's result is kept in
-``data/protocols/<setup>/<split>/s<seed>.result.json`` under a key of everything it was
-made from (:mod:`quadtrav.protocols.runs`), so an interrupted stage resumes with the next
-seed.
+Trainings run side by side (``protocols.workers``, 0 = one per core), each in its own
+process on one torch thread, or on a Dask cluster when one is named
+(:func:`quadtrav.parallel.scheduler_address`). Writes ``reports/protocols.json`` (DVC
+metrics: per setup and protocol, each seed's test accuracy with a 95% interval over test
+terrains, AUC, FPR, the check it picked, its passes and training accuracy there; mean and
+sd over seeds; the split's sizes, leakage and memorizer), ``reports/protocols/curves.csv``
+(every check of every run: train, val and test accuracy against passes),
+``reports/protocols.png`` (accuracy per protocol), ``reports/protocols/curves.png``
+(accuracy against passes per setup and protocol) and ``reports/protocols/leakage.png``
+(nearest training neighbour per test patch). Each run's result is kept in
+``data/protocols/<setup>/<split>/s<seed>.result.json`` under a key of everything it was made
+from, so an interrupted stage resumes with the runs it has not finished.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import signal
+import sys
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from omegaconf import OmegaConf
 
 from quadtrav import tracking
-from quadtrav.atomic import write_json
+from quadtrav.atomic import write_csv, write_json
 from quadtrav.config import load_params, run_stage
+from quadtrav.dataset.records import PatchSet
 from quadtrav.evaluate.config import evaluate_config
 from quadtrav.evaluate.stage import load_set
 from quadtrav.fingerprint import file_sha256
-from quadtrav.protocols.config import PROTOCOLS, protocols_config
+from quadtrav.parallel import Interrupted, run_jobs, scheduler_address
+from quadtrav.protocols.config import PROTOCOLS, ProtocolsConfig, protocols_config
+from quadtrav.protocols.memory import (
+    distance_quantiles,
+    leakage,
+    memorizer_scores,
+    nearest_by_content,
+    nearest_by_pose,
+)
 from quadtrav.protocols.runs import (
+    CURVE_COLUMNS,
     METRICS,
     SPLIT_OF,
-    held_out_terrains,
-    make_split,
+    RunJob,
+    kept_result,
+    run_config,
+    run_key,
     runs_code,
     split_parts,
-    trained_seed,
+    split_settings,
+    train_run,
 )
-from quadtrav.protocols.splits import leakage
 
 DATA_DIR = Path("data/datasets")
-ABLATION_DIR = Path("data/ablation")
 OUT_DIR = Path("data/protocols")
 REPORT = Path("reports/protocols.json")
 FIGURE = Path("reports/protocols.png")
+CURVES = Path("reports/protocols/curves.csv")
+CURVES_FIGURE = Path("reports/protocols/curves.png")
+LEAKAGE_FIGURE = Path("reports/protocols/leakage.png")
+SUMMARY_KEYS = (*METRICS, "passes", "train_acc")
 
 
 def summary(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """Mean and sample sd over seeds of each metric (None where a seed's is undefined, as
+    """Mean and sample sd over seeds of each figure (None where a seed's is undefined, as
     the AUC of a one-class test split), and the mean interval bounds."""
     rows = list(per_seed.values())
 
@@ -74,86 +104,219 @@ def summary(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
 
     bounds = np.array([[np.nan if b is None else b for b in row["accuracy_interval"]]
                        for row in rows], float)
-    return {"mean": {k: finite(column(k).mean()) for k in METRICS},
+    return {"mean": {k: finite(column(k).mean()) for k in SUMMARY_KEYS},
             "std": {k: finite(column(k).std(ddof=1)) if len(rows) > 1 else 0.0
-                    for k in METRICS},
+                    for k in SUMMARY_KEYS},
             "accuracy_interval": [finite(v) for v in bounds.mean(axis=0)],
             "test_samples": rows[0]["samples"],
             "test_traversable_share": rows[0]["traversable_share"]}
 
 
+def part_hashes(split: str, files: dict[str, Path], cfg: ProtocolsConfig) -> dict[str, str]:
+    """The sha256 of what each side of a split is: the set files for ``terrains``, else the
+    training set's bytes and the split's settings."""
+    if split == "terrains":
+        return {side: file_sha256(path) for side, path in files.items()}
+    cut = hashlib.sha256(json.dumps([file_sha256(files["train"]),
+                                     split_settings(split, cfg)]).encode()).hexdigest()
+    return {side: f"{cut}:{side}" for side in ("train", "val", "test")}
+
+
+def memory_report(parts: dict[str, PatchSet], cfg: ProtocolsConfig, seed: list[int]
+                  ) -> dict[str, Any]:
+    """Leakage at every radius, the nearest-neighbour distances and both memorizers on one
+    split (:mod:`quadtrav.protocols.memory`)."""
+    train, test = parts["train"], parts["test"]
+    leak = cfg.leakage
+    row, distance = nearest_by_pose(train, test, cfg.memorizer.metres_per_degree)
+    queries = np.random.default_rng(seed).choice(
+        len(test), min(cfg.memorizer.content_queries, len(test)), replace=False)
+    content = {}
+    if len(queries):
+        queries = np.sort(queries)
+        nearest = nearest_by_content(train, test.patches[queries])
+        content = {**memorizer_scores(train.label, test.label[queries], nearest),
+                   "queries": int(len(queries))}
+    shares = leakage(train, test, leak.radii_m, leak.yaw_deg)
+    return {"leakage": {"radii_m": shares, "yaw_deg": leak.yaw_deg,
+                        "reference_m": leak.reference_m,
+                        "at_reference": round(shares[f"{leak.reference_m:g}"], 6)},
+            "nearest_m": distance_quantiles(distance),
+            "memorizer": {"pose": memorizer_scores(train.label, test.label, row),
+                          "content": content,
+                          "metres_per_degree": cfg.memorizer.metres_per_degree},
+            "_distance": distance}
+
+
+def _run_on_worker(job: RunJob, cfg: ProtocolsConfig, threshold: float,
+                   protocols: list[str]) -> tuple[RunJob, dict[str, Any]]:
+    return job, train_run(job, cfg, threshold, protocols, side_by_side=True)
+
+
+def _cost(job: RunJob, sizes: dict[tuple[str, str], int], weights: dict[str, int]) -> int:
+    """A run's rough cost, to start the longest first: training patches x network width."""
+    return sizes[(job.setup, job.split)] * weights[job.setup]
+
+
 def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
-        data_dir: Path = DATA_DIR, ablation_dir: Path = ABLATION_DIR,
-        out_dir: Path = OUT_DIR, report: Path = REPORT, figure: Path = FIGURE
-        ) -> dict[str, Any]:
+        data_dir: Path = DATA_DIR, out_dir: Path = OUT_DIR, report: Path = REPORT,
+        figure: Path = FIGURE, curves: Path = CURVES) -> dict[str, Any]:
     began = time.time()
     overrides = list(overrides or [])
     loaded = load_params(params, overrides)
     cfg, ablation = protocols_config(loaded, params)
     evaluate = evaluate_config(loaded, params)
     threshold = evaluate.threshold
+    val_file = data_dir / f"{loaded.train.val_set}.npz"
     test_file = data_dir / f"{evaluate.test_set}.npz"
-    test = load_set(test_file) if "terrains" in cfg.protocols else None
+    held_out = "terrains" in cfg.protocols
+    val = load_set(val_file) if held_out else None
+    test = load_set(test_file) if held_out else None
+    workers = cfg.workers or _cores()
+    threads = 1 if workers > 1 else int(loaded.train.num_threads)
+    store = tracking.tracking_uri()
     code = runs_code()
-    setups: dict[str, Any] = {}
-    for setup, cell_name in cfg.setups.items():
+    splits = list(dict.fromkeys(SPLIT_OF[p] for p in cfg.protocols))
+    jobs, results, memory, sizes, weights, sets = [], {}, {}, {}, {}, {}
+    for index, (setup, cell_name) in enumerate(cfg.setups.items()):
         cell = ablation.cells[cell_name]
         source_file = data_dir / f"{cell.train_set}.npz"
         source = load_set(source_file)
-        source_sha = file_sha256(source_file)
-        entries: dict[str, Any] = {}
-        if test is not None:
-            per_seed = held_out_terrains(setup, cell_name, ablation.seeds, ablation_dir, test,
-                                         threshold, cfg.bootstrap)
-            entries["terrains"] = {
-                "train_samples": len(source), "val_set": loaded.train.val_set,
-                "test_set": evaluate.test_set, "test_terrains": len(test.meta["terrains"]),
-                "leakage": round(leakage(source, test, cfg.leakage.xy_m,
-                                         cfg.leakage.yaw_deg), 6),
-                "per_seed": per_seed, **summary(per_seed)}
-        for split_name in dict.fromkeys(SPLIT_OF[p] for p in cfg.protocols if p in SPLIT_OF):
-            split = make_split(split_name, source, cfg)
-            parts = split_parts(source, split)
-            shared = {"train_samples": len(split.train), "val_samples": len(split.val),
-                      "test_terrains": int(len(np.unique(source.terrain[split.test]))),
-                      "leakage": round(leakage(parts["train"], parts["test"],
-                                               cfg.leakage.xy_m, cfg.leakage.yaw_deg), 6)}
-            results = {f"s{seed}": trained_seed(setup, cell_name, split_name, parts,
-                                                source_sha, seed, params, overrides, cfg,
-                                                threshold, code, out_dir)
-                       for seed in ablation.seeds}
-            for protocol in cfg.protocols:
-                if SPLIT_OF.get(protocol) == split_name:
-                    per_seed = {seed: result[protocol] for seed, result in results.items()}
-                    entries[protocol] = {**shared, "split": split_name, "per_seed": per_seed,
-                                         **summary(per_seed)}
-        setups[setup] = {"cell": cell_name, "train_set": cell.train_set,
-                         "train_terrains": len(source.meta["terrains"]),
-                         "protocols": {p: entries[p] for p in PROTOCOLS if p in entries}}
-    paper = {name: row.accuracy for name, row in evaluate.paper.items()}
-    result = {"setups": setups, "paper": paper, "seeds": list(ablation.seeds),
-              "threshold": threshold}
+        sets[setup] = (cell_name, cell.train_set, len(source.meta["terrains"]))
+        weights[setup] = int(sum(loaded.models[cell.model].filters))
+        for split in splits:
+            parts = split_parts(split, source, cfg, val, test)
+            sizes[(setup, split)] = len(parts["train"])
+            memory[(setup, split)] = memory_report(parts, cfg, [cfg.seed, index,
+                                                                PROTOCOLS.index(split)])
+            files = ({"train": source_file, "val": val_file, "test": test_file}
+                     if split == "terrains" else {"train": source_file})
+            hashes = part_hashes(split, files, cfg)
+            for seed in cfg.seeds:
+                config, model = run_config(params, overrides, cell_name, seed,
+                                           len(parts["train"]), cfg.budget, threads,
+                                           progress=workers == 1)
+                resolved = OmegaConf.to_container(config, resolve=True)
+                assert isinstance(resolved, dict)
+                job = RunJob(setup, cell_name, split, seed, model, resolved, str(params),
+                             str(source_file.resolve()),
+                             str(val_file.resolve()) if split == "terrains" else None,
+                             str(test_file.resolve()) if split == "terrains" else None,
+                             str(out_dir.resolve()),
+                             run_key(split, config, model, hashes, cfg, threshold, code),
+                             store)
+                kept = kept_result(job)
+                if kept is None:
+                    jobs.append(job)
+                else:
+                    print(f"protocols {job.name}: done before, kept", flush=True)
+                    results[(setup, split, seed)] = kept
+    jobs.sort(key=lambda job: -_cost(job, sizes, weights))
+    total = len(jobs) + len(results)
+    print(f"protocols: {total} runs ({len(cfg.setups)} setups x {len(splits)} splits x "
+          f"{len(cfg.seeds)} seeds), {len(results)} done before, {len(jobs)} to train "
+          + (f"side by side on {workers} processes of one torch thread each" if workers > 1
+             else "one after another") + "; each to its own plateau (a check every "
+          f"1/{cfg.budget.checks_per_pass} pass, patience {cfg.budget.patience_passes:g} "
+          f"passes, at most {cfg.budget.max_passes:g})", flush=True)
+    scheduler = scheduler_address()
+    try:
+        if jobs and (workers > 1 or scheduler):
+            work = partial(_run_on_worker, cfg=cfg, threshold=threshold,
+                           protocols=list(cfg.protocols))
+            for job, result in run_jobs(work, jobs, workers, scheduler):
+                results[(job.setup, job.split, job.seed)] = result
+        else:
+            for job in jobs:
+                results[(job.setup, job.split, job.seed)] = train_run(
+                    job, cfg, threshold, list(cfg.protocols), side_by_side=False)
+    except Interrupted as stop:
+        done = total - len(jobs) + stop.done
+        print(f"protocols: stopped by {signal.Signals(stop.signum).name}: {done} of {total} "
+              "runs done and kept in data/protocols/; `dvc repro` resumes the rest",
+              file=sys.stderr)
+        raise SystemExit(128 + stop.signum) from None
+
+    result = assemble(cfg, sets, results, memory, evaluate, splits)
     write_json(report, result)
+    write_csv(curves, CURVE_COLUMNS, curve_rows(results))
     from quadtrav.figures import save_png
-    from quadtrav.protocols.report import protocols_figure
+    from quadtrav.protocols.report import curves_figure, leakage_figure, protocols_figure
 
     save_png(protocols_figure(result), figure)
+    save_png(curves_figure(result, results), CURVES_FIGURE)
+    save_png(leakage_figure(result, {k: v["_distance"] for k, v in memory.items()}),
+             LEAKAGE_FIGURE)
     with tracking.start_run("protocols", params={"setups": json.dumps(cfg.setups),
+                                                 "seeds": json.dumps(cfg.seeds),
+                                                 "budget": json.dumps(cfg.budget.__dict__),
                                                  "seed": cfg.seed}, started=began):
         import mlflow
 
         mlflow.log_metrics({f"{setup}.{protocol}.{key}": value
-                            for setup, entry in setups.items()
+                            for setup, entry in result["setups"].items()
                             for protocol, row in entry["protocols"].items()
-                            for key, value in (("accuracy_mean", row["mean"]["accuracy"]),
-                                               ("leakage", row["leakage"]))
+                            for key, value in (
+                                ("accuracy_mean", row["mean"]["accuracy"]),
+                                ("passes_mean", row["mean"]["passes"]),
+                                ("leakage", row["leakage"]["at_reference"]),
+                                ("memorizer_accuracy", row["memorizer"]["pose"]["accuracy"]))
                             if value is not None})
-        mlflow.log_artifact(str(report))
-        mlflow.log_artifact(str(figure))
+        for path in (report, figure, curves, CURVES_FIGURE, LEAKAGE_FIGURE):
+            mlflow.log_artifact(str(path))
     from quadtrav.protocols.report import protocols_summary
 
     print(protocols_summary(result))
     return result
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def assemble(cfg: ProtocolsConfig, sets: dict[str, tuple[str, str, int]],
+             results: dict[tuple[str, str, int], dict[str, Any]],
+             memory: dict[tuple[str, str], dict[str, Any]], evaluate: Any,
+             splits: list[str]) -> dict[str, Any]:
+    """The report: per setup and protocol, every seed's scores at its pick, their summary,
+    and the split's sizes, leakage and memorizer."""
+    setups: dict[str, Any] = {}
+    for setup, (cell, train_set, terrains) in sets.items():
+        entries = {}
+        for protocol in cfg.protocols:
+            split = SPLIT_OF[protocol]
+            runs = {seed: results[(setup, split, seed)] for seed in cfg.seeds}
+            first = runs[cfg.seeds[0]]
+            per_seed = {f"s{seed}": {**run["scores"][protocol],
+                                     "checks_run": run["checks_run"],
+                                     "stopped_early": run["stopped_early"],
+                                     "wall_s": run["wall_s"]}
+                        for seed, run in runs.items()}
+            mem = {k: v for k, v in memory[(setup, split)].items() if not k.startswith("_")}
+            entries[protocol] = {
+                "split": split, "train_samples": first["train_samples"],
+                "val_samples": first["val_samples"], "test_terrains": first["test_terrains"],
+                **mem, "per_seed": per_seed, **summary(per_seed)}
+        wall = {split: round(sum(results[(setup, split, seed)]["wall_s"]
+                                 for seed in cfg.seeds), 1) for split in splits}
+        setups[setup] = {"cell": cell, "train_set": train_set, "train_terrains": terrains,
+                         "training_wall_s": wall,
+                         "protocols": {p: entries[p] for p in PROTOCOLS if p in entries}}
+    return {"setups": setups, "paper": {name: row.accuracy for name, row in
+                                        evaluate.paper.items()},
+            "seeds": list(cfg.seeds), "budget": dict(cfg.budget.__dict__),
+            "threshold": evaluate.threshold,
+            "training_wall_s": round(sum(run["wall_s"] for run in results.values()), 1)}
+
+
+def curve_rows(results: dict[tuple[str, str, int], dict[str, Any]]) -> list[list[Any]]:
+    """Every check of every run, in :data:`CURVE_COLUMNS` order."""
+    return [[setup, split, seed, *(row[c] for c in CURVE_COLUMNS[3:])]
+            for (setup, split, seed), run in sorted(results.items())
+            for row in run["rows"]]
 
 
 def main(argv: list[str] | None = None) -> None:
