@@ -12,7 +12,10 @@ from quadtrav.ceiling.estimate import (
     calibration_error,
     expected_accuracy,
     pair_disagreement,
+    percentile_interval,
     plug_in_ceiling,
+    stratified_ceiling,
+    terrain_bootstrap,
 )
 
 R = 8
@@ -75,3 +78,43 @@ def test_bootstrap_interval_brackets_the_estimate():
     low, high = bootstrap(pair_disagreement, [s, n], resamples=200, seed=0)
     assert low < pair_disagreement(s, n) < high
     assert bootstrap(pair_disagreement, [s, n], 200, seed=0) == [low, high]
+
+
+def test_where_reach_depends_on_p_the_per_family_correction_recovers_the_ceiling():
+    """Hard poses are coin flips that few walks reach (3 of 8); easy ones are near-certain
+    and every walk reaches them. Pooled, one distribution of p must explain both, and the
+    coin flips' few walks are read as near-certain outcomes: the pooled estimate overshoots
+    by about 10 points. Estimated per family it lands within 2.5 points (3 walks tell a
+    coin from a near-certain outcome only roughly)."""
+    rng = np.random.default_rng(3)
+    hard, easy = 3000, 3000
+    p = np.r_[np.full(hard, 0.5), np.where(rng.random(easy) < 0.7, 0.97, 0.03)]
+    n = np.r_[np.full(hard, 3), np.full(easy, R)]
+    family = np.r_[np.zeros(hard, int), np.ones(easy, int)]
+    s = rng.binomial(n, p)
+    truth = np.mean(np.maximum(p, 1 - p))   # 0.5 and 0.97, half each: 0.735
+    assert stratified_ceiling(s, n, family) == pytest.approx(truth, abs=0.025)
+    assert bayes_ceiling(s, n) - truth > 0.05
+    assert stratified_ceiling(s, n, np.zeros(len(s))) == pytest.approx(bayes_ceiling(s, n))
+    nowhere = np.zeros(len(s), int)
+    assert np.isnan(stratified_ceiling(s, nowhere, family))
+
+
+def test_the_terrain_bootstrap_draws_whole_terrains_within_each_family():
+    terrain = np.repeat(np.arange(6), 10)            # 6 terrains of 10 poses,
+    family = np.repeat([0, 0, 0, 1, 1, 1], 10)       # 3 in each of two families
+    value = np.repeat([0.0, 0.0, 0.0, 1.0, 1.0, 1.0], 10)
+
+    def share_and_terrains(v: np.ndarray, f: np.ndarray, t: np.ndarray) -> list[float]:
+        return [v.mean(), f.mean(), len(np.unique(t))]
+
+    draws = terrain_bootstrap(share_and_terrains, [value, family, terrain], terrain, family,
+                              resamples=50, seed=0)
+    assert draws.shape == (50, 3)
+    np.testing.assert_allclose(draws[:, 0], 0.5)     # each family keeps its three terrains'
+    np.testing.assert_allclose(draws[:, 1], 0.5)     # worth of poses: the mix never moves
+    assert draws[:, 2].min() < 6                     # terrains drawn with replacement
+    again = terrain_bootstrap(share_and_terrains, [value, family, terrain], terrain, family,
+                              resamples=50, seed=0)
+    np.testing.assert_array_equal(draws, again)
+    assert percentile_interval(np.array([np.nan, np.nan])) == [None, None]

@@ -13,10 +13,17 @@ two walks disagree with probability 2p(1 - p), so **d** = E[2p(1 - p)].
   maximum-likelihood estimate on a grid (EM over the binomial likelihood of every pose's
   s of n), of which E[max(p, 1 - p)] is then a plain integral. It is consistent as poses
   grow whatever R is; the tests check it by simulation.
+- The NPMLE pools every pose into one distribution of p, which assumes p does not depend
+  on how many walks reached the pose. On hard ground it does (fewer walks reach, and those
+  that do are coin flips), so :func:`stratified_ceiling` estimates the distribution apart
+  in each stratum (a family of terrain) and weighs the strata by their reached poses.
 - A classifier's expected accuracy on the poses, E[p where it says traversable, else
   1 - p], is linear in p, so s/n estimates it without bias; its ECE is against s/n too.
 
-Intervals come from a bootstrap over poses.
+Intervals come from a bootstrap over poses (:func:`bootstrap`) or, where poses of one
+terrain are not independent, over terrains within each family (:func:`terrain_bootstrap`):
+the ceiling and every classifier's expected accuracy on the same resampled terrains, so their
+differences are paired.
 """
 
 from __future__ import annotations
@@ -62,6 +69,20 @@ def bayes_ceiling(successes: np.ndarray, walks: np.ndarray) -> float:
         return float("nan")
     points, mass = p_distribution(successes, walks)
     return float(mass @ np.maximum(points, 1.0 - points))
+
+
+def stratified_ceiling(successes: np.ndarray, walks: np.ndarray, strata: np.ndarray) -> float:
+    """E[max(p, 1 - p)] with the distribution of p estimated apart in each stratum
+    (:func:`bayes_ceiling`), the strata weighed by their poses with a walk (NaN without)."""
+    successes, walks, strata = (np.asarray(a) for a in (successes, walks, strata))
+    reached = walks > 0
+    if not reached.any():
+        return float("nan")
+    total = 0.0
+    for stratum in np.unique(strata[reached]):
+        inside = strata == stratum
+        total += (reached & inside).sum() * bayes_ceiling(successes[inside], walks[inside])
+    return float(total / reached.sum())
 
 
 def plug_in_ceiling(successes: np.ndarray, walks: np.ndarray) -> float:
@@ -120,6 +141,29 @@ def bootstrap(statistic, arrays: list[np.ndarray], resamples: int, seed: int,
     for _ in range(resamples):
         rows = rng.integers(0, n, n)
         values.append(statistic(*(a[rows] for a in arrays)))
+    return percentile_interval(np.asarray(values, np.float64), level)
+
+
+def terrain_bootstrap(statistic, arrays: list[np.ndarray], terrain: np.ndarray,
+                      strata: np.ndarray, resamples: int, seed: int) -> np.ndarray:
+    """``statistic(*arrays)`` (a number or a vector) over ``resamples`` resamples of whole
+    terrains: within each stratum (a family: each terrain lies in one) its terrains drawn with
+    replacement, every pose of a drawn terrain taken. Returns (resamples, k) values."""
+    terrain, strata = np.asarray(terrain), np.asarray(strata)
+    rng = np.random.default_rng(seed)
+    groups = [[np.flatnonzero(terrain == t) for t in np.unique(terrain[strata == f])]
+              for f in np.unique(strata)]
+    values = []
+    for _ in range(resamples):
+        rows = np.concatenate([group[k] for group in groups
+                               for k in rng.integers(0, len(group), len(group))])
+        values.append(np.atleast_1d(statistic(*(a[rows] for a in arrays))))
+    return np.asarray(values, np.float64)
+
+
+def percentile_interval(values: np.ndarray, level: float = 0.95) -> list[float | None]:
+    """The percentile interval of bootstrap values (one column), None where none is
+    finite."""
     values = np.asarray(values, np.float64)
     values = values[np.isfinite(values)]
     if not len(values):

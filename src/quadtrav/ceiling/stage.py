@@ -10,16 +10,27 @@ start within ``rollouts.start_margin_m`` of the map's edge are not drawn) and wa
 robot ``ceiling.repeats`` times toward each (:mod:`quadtrav.ceiling.walks`). Per pose the
 walks that reached it give its success fraction p.
 
-Writes ``reports/ceiling.json`` (DVC metrics): per set, over all poses and per family, the
-Bayes ceiling E[max(p, 1 - p)] (finite-R corrected, :mod:`quadtrav.ceiling.estimate`) with
-a bootstrap interval over poses and the plug-in value beside it, d = E[2p(1 - p)], the
-share of walks that reached their pose and of poses that fewer than R/2 walks reached, and
-for every classifier (the geometric baseline and each of ``evaluate.models``) its expected
-accuracy on the poses, E[p if it says traversable else 1 - p], with its interval, its ECE
-against p, and its accuracy against the dataset's labels at the same poses. Beside them, the
-dataset stage's same-time and pose-matched d of the set (``reports/dataset.json``). And
-``reports/ceiling.png``. Each terrain's walks are kept in ``data/ceiling/<set>/<map>.npz``
-under a key of what they were walked from, so an interrupted stage resumes.
+What it measures is the ceiling of **nominal approaches to reachable poses**: a walk is
+labeled only where it arrives on the pose's patch after a straight 1.5 m approach at the
+commanded speed, and a pose no walk reached has no p. The dataset's labels come from another
+process (robots one second after a spawn, robots already stumbling, every pose a walk
+crossed), so the CNNs, trained on those, are scored here against the probe's.
+
+Writes ``reports/ceiling.json`` (DVC metrics): per set and per family, every figure over
+the same **reached poses** (those with a labeled walk): the Bayes ceiling E[max(p, 1 - p)]
+(finite-R corrected, the distribution of p estimated per family,
+:mod:`quadtrav.ceiling.estimate`; the pooled and plug-in values beside it), d =
+E[2p(1 - p)], the probe's and the dataset's traversable share, and for every classifier
+(the geometric baseline and each of ``evaluate.models``) and for always-traversable its
+expected accuracy, E[p if it says traversable else 1 - p], with its ECE against p and its
+accuracy against the dataset's labels at the same poses. Set-level intervals, and the gap
+of the ceiling over each classifier's expected accuracy, come from a paired bootstrap over
+terrains (drawn within each family); family-level ones from a bootstrap over poses. The
+poses no walk reached are counted apart, with how their walks ended, and the labeled walks'
+distance from their pose. Beside them, the dataset stage's same-time and pose-matched d of
+the set (``reports/dataset.json``). And ``reports/ceiling.png``. Each terrain's walks are
+kept in ``data/ceiling/<set>/<map>.npz`` under a key of what they were walked from, so an
+interrupted stage resumes.
 """
 
 from __future__ import annotations
@@ -44,7 +55,10 @@ from quadtrav.ceiling.estimate import (
     calibration_error,
     expected_accuracy,
     pair_disagreement,
+    percentile_interval,
     plug_in_ceiling,
+    stratified_ceiling,
+    terrain_bootstrap,
 )
 from quadtrav.config import load_params, run_stage, section
 from quadtrav.dataset.config import DatasetConfig, LabelConfig, SamePatch
@@ -70,7 +84,9 @@ OUT_DIR = Path("data/ceiling")
 DATASET_REPORT = Path("reports/dataset.json")
 REPORT = Path("reports/ceiling.json")
 FIGURE = Path("reports/ceiling.png")
-_ARRAYS = ("target", "start", "phase", "label", "end_reason", "reach_time")
+_ARRAYS = ("target", "start", "phase", "label", "end_reason", "reach_time", "offset")
+ALWAYS = "always traversable"
+"""The reference classifier that says traversable everywhere."""
 
 
 def sample_poses(patch_set: PatchSet, heightmaps: dict[str, Heightmap], cfg: CeilingConfig,
@@ -145,24 +161,28 @@ def _r(value: float | None, digits: int = 4) -> float | None:
 def group_report(s: np.ndarray, n: np.ndarray, attempts: np.ndarray,
                  probs: dict[str, np.ndarray], labels: np.ndarray, repeats: int,
                  threshold: float, resamples: int, seed: int) -> dict[str, Any]:
-    """Ceiling, d, reach and every classifier's expected accuracy over some poses."""
+    """Ceiling, d and every classifier's expected accuracy over one group's **reached**
+    poses (a labeled walk or more), intervals by a bootstrap over those poses; how many
+    poses there were and reached."""
     reached = n > 0
+    s, n, labels = s[reached], n[reached], labels[reached]
+    probs = {name: prob[reached] for name, prob in probs.items()}
 
     def interval(statistic, *arrays: np.ndarray) -> list[float | None]:
         return [_r(v) for v in bootstrap(statistic, list(arrays), resamples, seed)]
 
     classifiers = {}
-    for name, prob in probs.items():
+    for name, prob in {ALWAYS: np.ones(len(s)), **probs}.items():
         says = prob >= threshold
         classifiers[name] = {
             "expected_accuracy": _r(expected_accuracy(says, s, n)),
             "expected_accuracy_interval": interval(
                 lambda a, b, c: expected_accuracy(a, b, c), says, s, n),
-            "ece": _r(calibration_error(prob, s, n)),
+            "ece": _r(calibration_error(prob, s, n)) if name != ALWAYS else None,
             "label_accuracy": _r(float(np.mean(says == (labels == 1)))) if len(labels)
             else None,
         }
-    return {"poses": int(len(s)), "reached_poses": int(reached.sum()),
+    return {"poses": int(len(reached)), "reached_poses": int(reached.sum()),
             "walks": int(attempts.sum()),
             "reached": _r(n.sum() / attempts.sum()) if attempts.sum() else None,
             "poses_under_half_reached": _r(float(np.mean(n < repeats / 2))) if len(n) else None,
@@ -171,11 +191,59 @@ def group_report(s: np.ndarray, n: np.ndarray, attempts: np.ndarray,
             "ceiling_plug_in": _r(plug_in_ceiling(s, n)),
             "d": _r(pair_disagreement(s, n)),
             "d_interval": interval(pair_disagreement, s, n),
-            "traversable_share": _r(float(s[reached].sum() / n[reached].sum()))
-            if reached.any() else None,
+            "traversable_share": _r(float(s.sum() / n.sum())) if len(n) else None,
             "dataset_traversable_share": _r(float(np.mean(labels == 1))) if len(labels)
             else None,
             "classifiers": classifiers}
+
+
+def gaps_over_terrains(s: np.ndarray, n: np.ndarray, family: np.ndarray,
+                       terrain: np.ndarray, probs: dict[str, np.ndarray], threshold: float,
+                       resamples: int, seed: int) -> dict[str, Any]:
+    """The per-family ceiling and every classifier's expected accuracy (always-traversable
+    among them) over the reached poses, and the ceiling's gap over each, with 95% intervals
+    from one paired bootstrap of whole terrains drawn within each family."""
+    reached = n > 0
+    s, n, family, terrain = s[reached], n[reached], family[reached], terrain[reached]
+    says = {ALWAYS: np.ones(len(s), bool),
+            **{name: prob[reached] >= threshold for name, prob in probs.items()}}
+    names = list(says)
+
+    def statistic(s: np.ndarray, n: np.ndarray, family: np.ndarray, *picks: np.ndarray
+                  ) -> list[float]:
+        return [stratified_ceiling(s, n, family),
+                *(expected_accuracy(pick, s, n) for pick in picks)]
+
+    arrays = [s, n, family, *(says[name] for name in names)]
+    point = statistic(*arrays)
+    draws = terrain_bootstrap(statistic, arrays, terrain, family, resamples, seed)
+    out: dict[str, Any] = {"ceiling": _r(point[0]),
+                           "ceiling_interval": [_r(v) for v in percentile_interval(draws[:, 0])],
+                           "terrains": int(len(np.unique(terrain))), "classifiers": {}}
+    for k, name in enumerate(names, 1):
+        out["classifiers"][name] = {
+            "expected_accuracy": _r(point[k]),
+            "expected_accuracy_interval": [_r(v) for v in percentile_interval(draws[:, k])],
+            "gap": _r(point[0] - point[k]),
+            "gap_interval": [_r(v) for v in percentile_interval(draws[:, 0] - draws[:, k])]}
+    return out
+
+
+def walk_ends(arrays: dict[str, np.ndarray], n_targets: int) -> np.ndarray:
+    """Per target (n_targets, len(END_REASONS)): how its walks that never reached it ended."""
+    missed = arrays["label"] == -1
+    counts = np.zeros((n_targets, len(END_REASONS)), np.int64)
+    np.add.at(counts, (arrays["target"][missed], arrays["end_reason"][missed]), 1)
+    return counts
+
+
+def unreached_report(n: np.ndarray, ends: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
+    """Of the poses in ``mask``: those no walk reached (``n == 0``), and how their walks
+    ended (``ends``: per pose, :func:`walk_ends`)."""
+    never = mask & (n == 0)
+    return {"poses": int(never.sum()),
+            "walks_by_end": {reason: int(c) for reason, c in
+                             zip(END_REASONS, ends[never].sum(axis=0), strict=True)}}
 
 
 def same_patch_d(report_file: Path, set_name: str) -> dict[str, Any]:
@@ -268,10 +336,14 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     wall = time.perf_counter() - started
 
     summary: dict[str, Any] = {"sets": {}, "repeats": cfg.repeats,
-                               "approach_m": cfg.approach_m, "threshold": evaluate.threshold}
+                               "approach_m": cfg.approach_m, "threshold": evaluate.threshold,
+                               "measures": "the ceiling of nominal approaches to reachable "
+                                           "poses", "poses_counted": "reached"}
     for set_name, (patch_set, rows) in sampled.items():
         s, n, attempts = (np.zeros(len(rows), np.int64) for _ in range(3))
         end_counts = np.zeros(len(END_REASONS), np.int64)
+        ends = np.zeros((len(rows), len(END_REASONS)), np.int64)
+        offsets = []
         for t, name in enumerate(patch_set.meta["terrains"]):
             where = np.flatnonzero(patch_set.terrain[rows] == t)
             if not len(where):
@@ -282,21 +354,37 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
             not_reached = arrays["label"] == -1
             end_counts += np.bincount(arrays["end_reason"][not_reached],
                                       minlength=len(END_REASONS))
+            offsets.append(arrays["offset"][arrays["label"] >= 0])
+            ends[where] = walk_ends(arrays, len(where))
         probs = {name: np.asarray(c.predict(patch_set.patches[rows]), np.float64)
                  for name, c in classifiers.items()}
         labels = patch_set.label[rows]
         families = patch_set.meta["families"]
+        family_of, terrain_of = patch_set.family[rows], patch_set.terrain[rows]
         args = (cfg.repeats, evaluate.threshold, cfg.bootstrap, cfg.seed)
         entry = group_report(s, n, attempts, probs, labels, *args)
-        entry["not_reached_by"] = {reason: int(c) for reason, c in zip(END_REASONS, end_counts,
-                                                                       strict=True)}
+        entry["ceiling_pooled"] = entry["ceiling"]
+        entry["ceiling_pooled_interval"] = entry["ceiling_interval"]
+        paired = gaps_over_terrains(s, n, family_of, terrain_of, probs, evaluate.threshold,
+                                    cfg.bootstrap, cfg.seed)
+        for name, row in paired.pop("classifiers").items():
+            entry["classifiers"][name].update(row)
+        entry.update(paired)  # the per-family ceiling and its terrain interval
+        entry["walks_not_reached_by"] = {
+            reason: int(c) for reason, c in zip(END_REASONS, end_counts, strict=True)}
+        offset = np.concatenate(offsets) if offsets else np.zeros(0)
+        entry["label_offset_m"] = {"mean": _r(float(offset.mean())) if len(offset) else None,
+                                   "max": _r(float(offset.max())) if len(offset) else None}
+        entry["unreached"] = unreached_report(n, ends, np.ones(len(rows), bool))
         entry["families"] = {}
         for f, family in enumerate(families):
-            mask = patch_set.family[rows] == f
+            mask = family_of == f
             if mask.any():
-                entry["families"][family] = group_report(
-                    s[mask], n[mask], attempts[mask], {k: v[mask] for k, v in probs.items()},
-                    labels[mask], *args)
+                entry["families"][family] = {
+                    **group_report(s[mask], n[mask], attempts[mask],
+                                   {k: v[mask] for k, v in probs.items()}, labels[mask],
+                                   *args),
+                    "unreached": unreached_report(n, ends, mask)}
         entry["dataset"] = same_patch_d(dataset_report, set_name)
         summary["sets"][set_name] = entry
         write_bytes(out_dir / f"{set_name}_poses.npz", npz_bytes(

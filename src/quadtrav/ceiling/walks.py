@@ -3,11 +3,15 @@
 For a target pose (x, y, heading) of a labeled sample, each walk starts ``approach_m`` behind
 it along the heading, from a seeded jitter of the start (``rollouts.jitter_m``,
 ``jitter_deg``) and a seeded gait phase, commanded as in the rollouts. A walk *reaches* the
-target at its first recorded sample whose base lies within the same-patch tolerance of it
-(``dataset.same_patch``); it then walks one label window on and stops. It is labeled by the
-pipeline's own rule (:func:`quadtrav.dataset.labels.label_samples`, with the dataset's
-label settings and flat-ground calibration) at that sample. A walk that falls, leaves the
-map or runs out of time before it reaches the target is counted apart, never labeled.
+target when a recorded sample's base lies within the same-patch tolerance of it
+(``dataset.same_patch``); of its samples within the tolerance, the one nearest the target
+(base distance) is the walk's sample there, and the walk goes on one label window past it
+before it stops. It is labeled by the pipeline's own rule
+(:func:`quadtrav.dataset.labels.label_samples`, with the dataset's label settings and
+flat-ground calibration) at that sample. The time-out (``max_duration_s``) bounds the
+reaching only: a walk that reaches the target in time always gets its whole label window.
+A walk that falls, leaves the map or runs out of time before it reaches the target is
+counted apart, never labeled.
 
 The robots are stepped K at a time in lockstep, as in the rollouts (:mod:`quadtrav.robot`
 is the model and controller; :mod:`quadtrav.rollouts.trials` decides when a walk ends), and
@@ -48,7 +52,10 @@ class Approaches:
     end_reason: np.ndarray
     """int8 (W,): index into :data:`~quadtrav.rollouts.records.END_REASONS`."""
     reach_time: np.ndarray
-    """float32 (W,): seconds from the start to the target, NaN where not reached."""
+    """float32 (W,): seconds from the start to the walk's sample nearest the target, NaN
+    where not reached."""
+    offset: np.ndarray
+    """float32 (W,): metres from that sample's base to the target, NaN where not reached."""
     simulated_s: float
 
 
@@ -71,9 +78,35 @@ def approach_starts(targets: np.ndarray, repeats: int, approach_m: float, jitter
 
 def near(pose: np.ndarray, target: np.ndarray, tol: SamePatch) -> np.ndarray:
     """Whether each base pose (..., 6) is on the patch of its target (..., 3)."""
-    close = np.hypot(pose[..., 0] - target[..., 0], pose[..., 1] - target[..., 1]) <= tol.xy_m
+    close = base_distance(pose, target) <= tol.xy_m
     turn = np.abs((pose[..., 5] - target[..., 2] + np.pi) % (2.0 * np.pi) - np.pi)
     return close & (turn <= np.radians(tol.yaw_deg))
+
+
+def base_distance(pose: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Metres from each base pose (..., 6) to its target (..., 3) in the ground plane."""
+    return np.hypot(pose[..., 0] - target[..., 0], pose[..., 1] - target[..., 1])
+
+
+class NearestSample:
+    """Per walk, its recorded sample nearest the target among those on the target's patch:
+    :meth:`offer` each sample as it is recorded; ``tick`` (-1 until one is on the patch) and
+    ``distance`` then hold the nearest so far."""
+
+    def __init__(self, walks: int):
+        self.tick = np.full(walks, -1, np.int64)
+        self.distance = np.full(walks, np.inf)
+
+    def offer(self, walk: int, tick: int, pose: np.ndarray, target: np.ndarray,
+              tol: SamePatch) -> bool:
+        """Whether this sample is the nearest on the patch so far (and now kept)."""
+        if not near(pose, target, tol):
+            return False
+        distance = float(base_distance(pose, target))
+        if distance >= self.distance[walk]:
+            return False
+        self.tick[walk], self.distance[walk] = tick, distance
+        return True
 
 
 def walk_approaches(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfig,
@@ -94,7 +127,7 @@ def walk_approaches(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfi
     rows: list[list[np.ndarray]] = [[] for _ in range(n)]
     reason = np.full(n, -1, np.int64)
     end_time = np.zeros(n)
-    reach_tick = np.full(n, -1, np.int64)
+    nearest = NearestSample(n)
     pending = iter(range(n))
 
     def fill(slots: np.ndarray) -> None:
@@ -120,9 +153,9 @@ def walk_approaches(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfi
             walk = slot_walk[slot]
             rows[walk].append(np.concatenate([[slot_tick[slot] * dt], pose[slot],
                                               velocity[slot], command[slot]]))
-            if reach_tick[walk] < 0 and near(pose[slot], targets[walk_target[walk]], tol):
-                reach_tick[walk] = slot_tick[slot]
-                deadline[slot] = min(max_ticks, slot_tick[slot] + window_ticks)
+            if nearest.offer(walk, slot_tick[slot], pose[slot], targets[walk_target[walk]],
+                             tol):  # one label window past the nearest sample so far
+                deadline[slot] = slot_tick[slot] + window_ticks
         finished = np.flatnonzero(active & (ends >= 0))
         for slot in finished:
             walk = slot_walk[slot]
@@ -138,19 +171,22 @@ def walk_approaches(heightmap: Heightmap, robot: RobotConfig, cfg: RolloutsConfi
         trial=np.repeat(np.arange(n), counts), t=table[:, 0], pose=table[:, 1:7],
         velocity=table[:, 7:11], command=table[:, 11:13], start=starts, phase=phases,
         group=walk_target, end_reason=reason, end_time=end_time)
+    reached = nearest.tick >= 0
     return Approaches(target=walk_target.astype(np.int32), start=starts, phase=phases,
-                      label=labels_at_targets(walked, reach_tick, label, flat_m,
+                      label=labels_at_targets(walked, nearest.tick, label, flat_m,
                                               cfg.record_hz, dt),
                       end_reason=reason.astype(np.int8),
-                      reach_time=np.where(reach_tick >= 0, reach_tick * dt, np.nan
+                      reach_time=np.where(reached, nearest.tick * dt, np.nan
                                           ).astype(np.float32),
+                      offset=np.where(reached, nearest.distance, np.nan).astype(np.float32),
                       simulated_s=float(end_time.sum()))
 
 
 def labels_at_targets(walked: TerrainRollouts, reach_tick: np.ndarray, label: LabelConfig,
                       flat_m: float, record_hz: float, dt: float) -> np.ndarray:
-    """Each walk's label at the sample where it reached its target (the rule's own label of
-    that sample), :data:`NOT_REACHED` or :data:`UNLABELED`."""
+    """Each walk's label at its sample at ``reach_tick`` (its nearest to the target; -1: it
+    never reached it): the rule's own label of that sample, :data:`NOT_REACHED` or
+    :data:`UNLABELED`."""
     labels = label_samples(walked, label, flat_m, record_hz)
     by_row = np.full(walked.n_samples, UNLABELED, np.int8)
     by_row[labels.rows] = labels.label
