@@ -277,6 +277,12 @@ ceiling:
   bootstrap: 200
   seed: 0
   workers: 0
+arrival:
+  sets: [val, test]
+  lookback_s: 1.0
+  min_advance_share: 0.88
+  max_roll_deg: 7.0
+  choice: {set: val, flat_m: 0.02, advance_quantile: 0.05, roll_quantile: 0.99}
 dwa: {v_min: 0.0, v_max: 0.45, w_max: 0.8, a_max: 0.5, alpha_max: 1.6, dt: 0.1, horizon_s: 3.0,
   v_samples: 20, w_samples: 20, heading_gain: 0.2, progress_gain: 1.0, speed_gain: 1.0,
   traversability_gain: 1.0, risk_gain: 0.0, reject_below: 0.5, goal_tolerance: 0.5}

@@ -19,6 +19,7 @@ defaults:
   - evaluate: default
   - calibration: default
   - ceiling: default
+  - arrival: default
   - dwa: default
   - navigate: default
   # The experiment workflow (`experiment` stage, `dvc exp run -S model=... -S optimizer=...`,

@@ -1,0 +1,1 @@
+"""Label noise by arrival state: the robot's state as it reaches a patch, against its labels."""

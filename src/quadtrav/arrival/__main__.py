@@ -1,0 +1,4 @@
+"""Label noise by arrival state."""
+from quadtrav.arrival.stage import main
+
+main()
