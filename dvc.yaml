@@ -554,7 +554,13 @@ stages:
       - src/quadtrav/parallel.py
       - src/quadtrav/paths.py
       - src/quadtrav/tracking.py
-      - src/quadtrav/ceiling
+      - src/quadtrav/ceiling/__init__.py
+      - src/quadtrav/ceiling/__main__.py
+      - src/quadtrav/ceiling/config.py
+      - src/quadtrav/ceiling/estimate.py
+      - src/quadtrav/ceiling/figure.py
+      - src/quadtrav/ceiling/stage.py
+      - src/quadtrav/ceiling/walks.py
       - src/quadtrav/dataset/__init__.py
       - src/quadtrav/dataset/config.py
       - src/quadtrav/dataset/labels.py
@@ -596,6 +602,48 @@ stages:
     plots:
       - reports/ceiling.png:
           cache: false
+  arrival:
+    # label noise by arrival state: every labeled sample split by how the robot arrived at
+    # its patch (nominal walking, warm-up, slow, tilted), per family, with the pose-matched
+    # d and every classifier's test figures per group (conf/arrival/default.yaml)
+    cmd: python -m quadtrav.arrival
+    deps:
+      - data/datasets
+      - data/rollouts
+      - data/evaluation
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/heightmap.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/arrival
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/labels.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/dataset/repeats.py
+      - src/quadtrav/evaluate/__init__.py
+      - src/quadtrav/evaluate/config.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/rollouts/__init__.py
+      - src/quadtrav/rollouts/config.py
+      - src/quadtrav/rollouts/records.py
+    params:
+      - arrival
+      - dataset.same_patch
+      - rollouts.record_hz
+      - evaluate.test_set
+      - evaluate.threshold
+    metrics:
+      - reports/arrival.json:
+          cache: false
+    plots:
+      - reports/arrival.png:
+          cache: false
   compare:
     cmd: python -m quadtrav.evaluate.compare
     deps:
@@ -615,6 +663,8 @@ stages:
       - src/quadtrav/tracking.py
       - src/quadtrav/ablation/__init__.py
       - src/quadtrav/ablation/config.py
+      - src/quadtrav/ceiling/__init__.py
+      - src/quadtrav/ceiling/report.py
       - src/quadtrav/dataset/__init__.py
       - src/quadtrav/dataset/config.py
       - src/quadtrav/dataset/records.py
@@ -737,6 +787,7 @@ stages:
       - reports/metrics/improved.json
       - reports/protocols.json
       - reports/ceiling.json
+      - reports/arrival.json
       - reports/navigation.json
       - src/quadtrav/__init__.py
       - src/quadtrav/atomic.py

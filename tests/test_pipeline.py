@@ -66,7 +66,8 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     first = dvc("repro")
     stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved", "experiment",
               "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "calibrate", "maps",
-              "protocols", "ceiling", "compare", "navigate", "summary", "study", "scaling")
+              "protocols", "ceiling", "arrival", "compare", "navigate", "summary", "study",
+              "scaling")
     for stage in stages:
         assert f"Running stage '{stage}'" in first, stage
     for model in ("baseline", "improved"):
@@ -90,7 +91,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     assert all(f"| {cell} |" in report for cell in CELLS)
     assert "## Evaluation protocols" in report and "held-out trajectories" in report
     assert "The approach probe on `test`" in report
-    for name in ("protocols", "ceiling"):
+    for name in ("protocols", "ceiling", "arrival"):
         assert workspace[f"reports/{name}.json"]["data"], name
     navigation = workspace["reports/navigation.json"]["data"]
     assert set(navigation["sources"]) == {"none", "geometric", "baseline", "improved"}
@@ -119,7 +120,8 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     # the experiment follows the ablation grid too: it reuses a cell's seed trained from its
     # own config (quadtrav.experiment.run.ablation_seed_for)
     for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare",
-                  "navigate", "experiment", "protocols", "ceiling", "summary", "study"):
+                  "navigate", "experiment", "protocols", "ceiling", "arrival", "summary",
+                  "study"):
         assert f"Running stage '{stage}'" in second, stage
     for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny"):
         assert f"Running stage '{stage}'" not in second, stage

@@ -72,22 +72,45 @@ class Reports:
 
 def glance(reports: Reports) -> str:
     """The result at a glance (``reports/summary.json``): the paper beside ours per model
-    and protocol, the label ceiling, and navigation success per map source."""
+    and protocol (one budget rule for every protocol), the memorizer, the headline models
+    against the label ceiling, and navigation success per map source."""
     summary = reports.json("summary.json")
-    ceiling = summary["label_ceiling"]
-    lines = ["| model (training maps) | paper | ours: held-out terrains | held-out "
-             "trajectories | random patch split | on the probe's poses (ceiling "
-             f"{_pct(ceiling['test'])}) | AUC | FPR |",
+    budget = summary["protocol_budget"]
+    seeds = len(summary["protocol_seeds"])
+    lines = ["| model (training maps) | paper | held-out terrains | held-out trajectories | "
+             "random patch split | patch split, test as validation | memorizer on the patch "
+             "split | passes to the patch split's pick |",
              "|---|---|---|---|---|---|---|---|"]
     for model, entry in summary["models"].items():
         protocols = entry["protocols"]
         lines.append(
             f"| {model} ({entry['train_set']}) | {_pct(entry['paper_accuracy'], 0)} | "
-            f"**{_pct(entry['test_accuracy'])}** {_interval(entry['test_accuracy_interval'])}"
-            f" | {_pct(protocols['trajectories']['accuracy'])} | "
-            f"{_pct(protocols['patches']['accuracy'])} | "
-            f"{_pct(entry['probe_expected_accuracy'])} | {entry['test_auc']:.3f} | "
-            f"{_pct(entry['test_fpr'])} |")
+            + " | ".join(f"**{_pct(protocols[p]['accuracy'])}**" if p == "terrains"
+                         else _pct(protocols[p]["accuracy"])
+                         for p in ("terrains", "trajectories", "patches",
+                                   "patches_test_as_val"))
+            + f" | {_pct(protocols['patches']['memorizer_accuracy'])} | "
+            f"{protocols['patches']['passes']:.1f} |")
+    ceiling = summary["label_ceiling"]
+    lines += ["", f"Every protocol's figure is the mean of {seeds} seeds, each trained to its "
+                  "own validation plateau (a check every "
+                  f"1/{budget['checks_per_pass']} pass, stopped after "
+                  f"{budget['patience_passes']:g} passes without a better one, at most "
+                  f"{budget['max_passes']:g}); the memorizer learns nothing: each test patch "
+                  "takes the label of its nearest training patch of the same map.", "",
+              "| headline model | test accuracy [95%] | AUC | FPR | expected accuracy on the "
+              "probe's walks | ceiling minus it [95%] | accuracy, nominal arrivals / the "
+              "rest |", "|---|---|---|---|---|---|---|"]
+    for model, entry in summary["models"].items():
+        probe = entry["probe"]
+        low, high = probe["gap_interval"]
+        arrival = entry["arrival_accuracy"]
+        lines.append(
+            f"| {model} ({entry['train_set']}) | **{_pct(entry['test_accuracy'])}** "
+            f"{_interval(entry['test_accuracy_interval'])} | {entry['test_auc']:.3f} | "
+            f"{_pct(entry['test_fpr'])} | {_pct(probe['expected_accuracy'])} | "
+            f"{100 * probe['gap']:+.1f} pt [{100 * low:+.1f}, {100 * high:+.1f}] | "
+            f"{_pct(arrival['nominal'])} / {_pct(arrival['rest'])} |")
     nav = summary["navigation"]
     names = {"none": "goal only", "geometric": "geometric filters", "baseline": "baseline CNN",
              "improved": "improved CNN"}
@@ -96,12 +119,20 @@ def glance(reports: Reports) -> str:
     rates = ", ".join(f"{names.get(source, source)} "
                       f"**{_pct(nav['sources'][source]['success_rate'], 0)}**"
                       for source in order)
+    arrival = summary["arrival"]
     lines += ["", f"Always answering 'traversable' scores {_pct(summary['majority_accuracy'])} "
-                  f"on the test set; the label ceiling "
-                  f"{_pct(ceiling['test'])} {_interval(ceiling['test_interval'])} is the best "
-                  "accuracy the robot's own labels allow where the test samples are. "
-                  f"Closed loop, episodes reaching their goal ({nav['episodes_per_source']} "
-                  f"per source, {nav['terrains']} {nav['terrain_set']} terrains): {rates}."]
+                  "on the test set. The approach probe's ceiling, "
+                  f"{_pct(ceiling['test'])} {_interval(ceiling['test_interval'])}, is the "
+                  "best expected accuracy on nominal approaches to the "
+                  f"{ceiling['reached_poses']} test poses of {ceiling['poses']} that a walk "
+                  "reached (always 'traversable' scores "
+                  f"{_pct(ceiling['always_traversable'])} there). Where the robot arrives "
+                  f"nominally ({_pct(arrival['nominal_share'], 0)} of test samples) its "
+                  f"labels disagree across walks (pose-matched d) {_pct(arrival['nominal_d'])} "
+                  f"of the time, against {_pct(arrival['rest_d'])} for the rest. Closed loop, "
+                  f"episodes reaching their goal ({nav['episodes_per_source']} per source, on "
+                  f"the {nav['terrains']} {nav['terrain_set']} terrains that hold episodes): "
+                  f"{rates}."]
     return "\n".join(lines)
 
 
@@ -160,8 +191,68 @@ def protocols(reports: Reports) -> str:
 
 
 def ceiling(reports: Reports) -> str:
-    """The label ceiling where the test samples are (``reports/comparison.md``)."""
-    return reports.section("comparison.md", "The label ceiling where the test samples are")
+    """The label ceiling of nominal approaches to reachable poses
+    (``reports/comparison.md``)."""
+    from quadtrav.ceiling.report import HEADING
+
+    return reports.section("comparison.md", HEADING)
+
+
+def arrival(reports: Reports) -> str:
+    """Label noise by arrival state (``reports/arrival.json``): per state on each set, the
+    share of samples, their traversable share and pose-matched d; on test each classifier's
+    accuracy, AUC and FPR; per family of test, nominal arrivals against the rest."""
+    result = reports.json("arrival.json")
+    chosen = result["choice"].get("values", {})
+    limits = result["thresholds"]
+    lines = [f"Nominal: over the {result['lookback_s']:g} s before the sample the robot "
+             f"advanced at least {limits['min_advance_share']:g} of the flat-ground rate, "
+             f"its roll within {limits['max_roll_deg']:g} degrees; read off "
+             f"`{result['choice']['set']}`'s {chosen.get('flat_samples', 0):,} samples on flat "
+             f"patches (the rule gives {chosen.get('min_advance_share')} and "
+             f"{chosen.get('max_roll_deg')} there). The rest: warm-up (that second reaches "
+             "into the first second after the spawn), slow, tilted, the first that applies.",
+             ""]
+    for set_name, entry in result["sets"].items():
+        names = list(entry["states"]["nominal"].get("classifiers", {}))
+        head = ["state", "samples", "share", "traversable", "pose-matched d (coverage)",
+                *(f"{n}: acc / AUC / FPR" for n in names)]
+        lines += [f"`{set_name}` ({entry['samples']:,} samples):", "",
+                  "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for state, row in [*entry["states"].items(), ("all", entry["all"])]:
+            cells = [state, f"{row['samples']:,}", _maybe(row["share"]),
+                     _maybe(row["traversable_share"]),
+                     f"{_maybe(row['pose_matched_d'])} ({_maybe(row['pose_matched_coverage'], 0)})"]
+            for name in names:
+                c = (row.get("classifiers") or {}).get(name)
+                cells.append("–" if not c else f"{_maybe(c['accuracy'])} / "
+                             f"{'–' if c['auc'] is None else format(c['auc'], '.3f')} / "
+                             f"{_maybe(c['fpr'])}")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+        if names:
+            lines += ["| family | nominal share | d: nominal / rest | traversable: nominal / "
+                      "rest | " + " | ".join(f"{n} accuracy: nominal / rest" for n in names)
+                      + " |", "|---|---|---|---|" + "---|" * len(names)]
+            for family, row in entry["families"].items():
+                nominal, rest = row["nominal"], row["rest"]
+                lines.append(
+                    f"| {family} | {_maybe(nominal['share'], 0)} | "
+                    f"{_maybe(nominal['pose_matched_d'])} / {_maybe(rest['pose_matched_d'])} | "
+                    f"{_maybe(nominal['traversable_share'])} / "
+                    f"{_maybe(rest['traversable_share'])} | " + " | ".join(
+                        f"{_acc(nominal, n)} / {_acc(rest, n)}" for n in names) + " |")
+            lines.append("")
+    return "\n".join(lines).rstrip()
+
+
+def _maybe(value: float | None, digits: int = 1) -> str:
+    return "–" if value is None else _pct(value, digits)
+
+
+def _acc(row: dict[str, Any], name: str) -> str:
+    c = (row.get("classifiers") or {}).get(name)
+    return "–" if not c else _maybe(c["accuracy"])
 
 
 def ablation(reports: Reports) -> str:
@@ -389,6 +480,7 @@ def architecture_gap(report: dict[str, Any]) -> str:
 BLOCKS: dict[str, Callable[[Reports], str]] = {
     "glance": glance, "stage-times": stage_times, "repro-time": repro_time,
     "paper-table": paper_table, "protocols": protocols, "ceiling": ceiling,
+    "arrival": arrival,
     "ablation": ablation, "navigation": navigation, "training": training,
     "map-benchmark": map_benchmark, "dataset": dataset, "envelope": envelope,
     "symmetry": symmetry, "study": study, "scaling": scaling,

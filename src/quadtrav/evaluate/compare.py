@@ -38,6 +38,7 @@ from omegaconf import DictConfig
 from quadtrav import tracking
 from quadtrav.ablation.config import AblationConfig, CellConfig, ablation_config
 from quadtrav.atomic import write_json, write_text
+from quadtrav.ceiling.report import ceiling_section
 from quadtrav.config import load_params, run_stage
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
@@ -386,7 +387,8 @@ def report_markdown(cfg: EvaluateConfig, ablation: AblationConfig,
         "(everything called traversable).",
         "",
     ]
-    lines += protocols_section(protocols, ceiling, cfg.test_set)
+    lines += protocols_section(protocols)
+    lines += ceiling_section(ceiling, cfg.test_set)
     lines += [
         "## The ablation grid",
         "",

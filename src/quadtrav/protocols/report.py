@@ -256,43 +256,8 @@ def verdict(result: dict[str, Any]) -> str:
             f"intervals. The closest is **{LABELS[closest]}**, at {ours}.")
 
 
-def ceiling_lines(ceiling: dict[str, Any], set_name: str) -> list[str]:
-    """The approach probe's ceiling on a set and every classifier's expected accuracy."""
-    entry = ceiling.get("sets", {}).get(set_name)
-    if not entry:
-        return []
-    low, high = entry["ceiling_interval"]
-    lines = [f"The approach probe on `{set_name}` ({entry['poses']} poses, "
-             f"{ceiling['repeats']} walks each, {_pct(entry['reached'])} of walks reached "
-             f"their pose): **ceiling {_pct(entry['ceiling'])}** [{_pct(low)}, {_pct(high)}], "
-             f"d {_pct(entry['d'])}. Expected accuracy of each classifier on the same poses:",
-             ""]
-    for name, row in entry["classifiers"].items():
-        a, b = row["expected_accuracy_interval"]
-        lines.append(f"- {name}: {_pct(row['expected_accuracy'])} [{_pct(a)}, {_pct(b)}]"
-                     f" (against the dataset's labels at these poses: "
-                     f"{_pct(row['label_accuracy'])})")
-    names = list(entry["classifiers"])
-    dataset = entry.get("dataset", {})
-    lines += ["", "| family | poses | walks reached | ceiling [95%] | d (probe) | d (same time) | "
-              + " | ".join(f"{n}: expected accuracy" for n in names) + " |",
-              "|---|---|---|---|---|---|" + "---|" * len(names)]
-    rows = [*entry["families"].items(), ("all", entry)]
-    for family, row in rows:
-        a, b = row["ceiling_interval"]
-        same = (dataset.get("same_time_d") if family == "all"
-                else dataset.get("families", {}).get(family, {}).get("same_time_d"))
-        lines.append(f"| {family} | {row['poses']} | {_pct(row['reached'])} | "
-                     f"{_pct(row['ceiling'])} [{_pct(a)}, {_pct(b)}] | {_pct(row['d'])} | "
-                     f"{_pct(same)} | " + " | ".join(
-                         _pct(row["classifiers"][n]["expected_accuracy"]) for n in names)
-                     + " |")
-    return lines
-
-
-def protocols_section(result: dict[str, Any] | None,
-                      ceiling: dict[str, Any] | None, test_set: str) -> list[str]:
-    """The comparison report's section on evaluation protocols and the label ceiling."""
+def protocols_section(result: dict[str, Any] | None) -> list[str]:
+    """The comparison report's section on evaluation protocols."""
     lines = ["## Evaluation protocols: where a 96% can come from", ""]
     if result is None:
         return lines + ["Not measured yet: run `dvc repro protocols`.", ""]
@@ -321,7 +286,4 @@ def protocols_section(result: dict[str, Any] | None,
         "![nearest training patch](protocols/leakage.png)", "",
         "What each figure means for a user who runs the model on terrain it has never "
         "seen:", "", protocols_meaning(), ""]
-    if ceiling is not None:
-        lines += ["## The label ceiling where the test samples are", ""]
-        lines += ceiling_lines(ceiling, test_set) + [""]
     return lines

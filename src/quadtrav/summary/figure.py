@@ -16,7 +16,8 @@ SOURCES = {"none": "goal only", "geometric": "geometric filters", "baseline": "b
 
 def summary_figure(summary: dict[str, Any]) -> Figure:
     """Left: test accuracy per protocol and model (bars: mean of seeds with its 95%
-    interval), the paper's figure and the approach probe's label ceiling on test as lines.
+    interval; crosses: the memorizer where it answers), the paper's figure and the approach
+    probe's ceiling on test as lines.
     Right: success rate of the closed-loop episodes per map source, with 95% intervals."""
     fig = Figure(figsize=(12, 5.2), layout="constrained")
     left, right = fig.subplots(1, 2, width_ratios=[2.2, 1])
@@ -32,20 +33,28 @@ def summary_figure(summary: dict[str, Any]) -> Figure:
                  label=f"{model} ({entry['train_set']})")
         left.errorbar(x, acc, yerr=[acc - low, high - acc], fmt="none", ecolor="black",
                       capsize=3)
+        memorized = np.array([np.nan if entry["protocols"][p]["memorizer_coverage"] == 0
+                              else entry["protocols"][p]["memorizer_accuracy"]
+                              for p in protocols], float) * 100
+        left.plot(x, memorized, "kx", ms=8, mew=2,
+                  label="memorizer: the nearest training pose's label" if i == 0 else None)
         left.axhline(entry["paper_accuracy"] * 100, color=COLOURS.get(model), ls="--", lw=1.2,
                      label=f"paper, {model}: {entry['paper_accuracy']:.0%}")
     ceiling = summary["label_ceiling"]
     left.axhspan(ceiling["test_interval"][0] * 100, ceiling["test_interval"][1] * 100,
                  color="grey", alpha=0.18)
     left.axhline(ceiling["test"] * 100, color="black", lw=1.2,
-                 label=f"label ceiling on test (approach probe): {ceiling['test']:.1%}")
+                 label="ceiling of nominal approaches to reachable test poses: "
+                       f"{ceiling['test']:.1%}")
     left.axhline(summary["majority_accuracy"] * 100, color="grey", ls=":", lw=1.2,
                  label=f"always 'traversable': {summary['majority_accuracy']:.1%}")
     left.set_xticks(np.arange(len(protocols)),
                     [LABELS[p].replace(" (", "\n(") for p in protocols], fontsize=9)
     left.set_ylim(50, 100)
     left.set_ylabel("test accuracy (%)")
-    left.set_title("Paper vs ours, per evaluation protocol", fontsize=11)
+    budget = summary["protocol_budget"]
+    left.set_title("Paper vs ours, per evaluation protocol (each run to its own plateau, at "
+                   f"most {budget['max_passes']:g} passes)", fontsize=11)
     left.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncols=3,
                 frameon=False)
 

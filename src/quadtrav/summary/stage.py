@@ -3,13 +3,15 @@
     python -m quadtrav.summary [--params params.yaml]
 
 Reads ``reports/metrics/<model>.json`` (the headline models on the test set),
-``reports/protocols.json`` (the same setups under each evaluation protocol),
-``reports/ceiling.json`` (the approach probe's label ceiling on test) and
+``reports/protocols.json`` (the paper's setups under each evaluation protocol, every run to
+its own plateau by one budget rule, with the memorizer), ``reports/ceiling.json`` (the
+approach probe's ceiling of nominal approaches to reachable test poses, and each model's
+paired gap to it), ``reports/arrival.json`` (label noise by arrival state) and
 ``reports/navigation.json`` (closed-loop success per map source), and writes
-``reports/summary.json`` (DVC metrics: what the README's table is rendered from,
+``reports/summary.json`` (DVC metrics: what the README's tables are rendered from,
 ``quadtrav docs``) and ``reports/summary.png``: the paper's accuracy beside ours per model
-and protocol, the label ceiling, and navigation success per source. It computes nothing
-new: every figure is copied from the report named beside it.
+and protocol, the memorizer and the label ceiling, and navigation success per source. It
+computes nothing new: every figure is copied from the report named beside it.
 """
 
 from __future__ import annotations
@@ -26,9 +28,8 @@ from quadtrav.errors import QuadtravError
 
 REPORTS_DIR = Path("reports")
 MODELS = ("baseline", "improved")
-PROTOCOLS = ("terrains", "trajectories", "patches")
-"""The protocols shown, ours first (the test-as-validation split is the patch split's
-variant; ``reports/comparison.md`` has it)."""
+PROTOCOLS = ("terrains", "trajectories", "patches", "patches_test_as_val")
+"""The protocols shown, ours first."""
 
 
 def _read(path: Path) -> dict[str, Any]:
@@ -55,10 +56,13 @@ def summarise(reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
     """The headline figures, each copied from its report (fractions, not percentages)."""
     protocols_file = reports_dir / "protocols.json"
     ceiling_file = reports_dir / "ceiling.json"
+    arrival_file = reports_dir / "arrival.json"
     navigation_file = reports_dir / "navigation.json"
     protocols = _read(protocols_file)
     ceiling = _need(_read(ceiling_file), ceiling_file, "sets", "test")
+    arrival = _read(arrival_file)
     navigation = _read(navigation_file)
+    test_states = _need(arrival, arrival_file, "sets", "test", "states")
     models: dict[str, Any] = {}
     metrics_of: dict[str, dict[str, Any]] = {}
     for model in MODELS:
@@ -74,11 +78,21 @@ def summarise(reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
                                        metrics["ci95"]["accuracy"]["high"]],
             "test_auc": _need(metrics, metrics_file, "auc"),
             "test_fpr": _need(metrics, metrics_file, "fpr"),
-            "probe_expected_accuracy": probe["expected_accuracy"],
+            "probe": {key: _need(probe, ceiling_file, key)
+                      for key in ("expected_accuracy", "gap", "gap_interval",
+                                  "label_accuracy")},
+            "arrival_accuracy": {
+                state: _need(test_states, arrival_file, state, "classifiers", model,
+                             "accuracy") for state in ("nominal", "rest")},
             "protocols": {
                 name: {"accuracy": entry["mean"]["accuracy"],
                        "accuracy_interval": entry["accuracy_interval"],
-                       "leakage": entry["leakage"]}
+                       "accuracy_sd": entry["std"]["accuracy"],
+                       "passes": entry["mean"]["passes"],
+                       "train_accuracy": entry["mean"]["train_acc"],
+                       "leakage": entry["leakage"]["at_reference"],
+                       "memorizer_accuracy": entry["memorizer"]["pose"]["accuracy"],
+                       "memorizer_coverage": entry["memorizer"]["pose"]["coverage"]}
                 for name in PROTOCOLS
                 for entry in [_need(protocols, protocols_file, "setups", model, "protocols",
                                     name)]},
@@ -86,11 +100,20 @@ def summarise(reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
     sources = _need(navigation, navigation_file, "sources")
     return {
         "models": models,
+        "protocol_budget": _need(protocols, protocols_file, "budget"),
+        "protocol_seeds": protocols["seeds"],
         "majority_accuracy": _need(metrics_of["improved"],
                                    reports_dir / "metrics" / "improved.json",
                                    "traversable_share"),
         "label_ceiling": {"test": ceiling["ceiling"],
-                          "test_interval": ceiling["ceiling_interval"]},
+                          "test_interval": ceiling["ceiling_interval"],
+                          "reached_poses": ceiling["reached_poses"], "poses": ceiling["poses"],
+                          "always_traversable": _need(ceiling, ceiling_file, "classifiers",
+                                                      "always traversable",
+                                                      "expected_accuracy")},
+        "arrival": {"nominal_share": test_states["nominal"]["share"],
+                    "nominal_d": test_states["nominal"]["pose_matched_d"],
+                    "rest_d": test_states["rest"]["pose_matched_d"]},
         "navigation": {
             "terrain_set": navigation["terrain_set"],
             "terrains": navigation["terrains"],
@@ -116,9 +139,11 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     with tracking.start_run("summary", started=began):
         import mlflow
 
-        mlflow.log_metrics({f"{model}.{key}": entry[key] for model, entry in
+        mlflow.log_metrics({f"{model}.{key}": value for model, entry in
                             summary["models"].items()
-                            for key in ("test_accuracy", "probe_expected_accuracy")})
+                            for key, value in (("test_accuracy", entry["test_accuracy"]),
+                                               ("probe_expected_accuracy",
+                                                entry["probe"]["expected_accuracy"]))})
         mlflow.log_artifact(str(reports_dir / "summary.png"))
     print(f"summary: wrote {reports_dir / 'summary.json'} and {reports_dir / 'summary.png'}")
     return summary
