@@ -4,7 +4,6 @@ over, on hand-made sets."""
 from __future__ import annotations
 
 import numpy as np
-
 import pytest
 
 from quadtrav.ceiling.config import CeilingConfig

@@ -9,9 +9,9 @@ from matplotlib.figure import Figure
 
 
 def ceiling_figure(summary: dict[str, Any]) -> Figure:
-    """One row per set: (left) per family and over all poses, the Bayes ceiling with its
-    interval and each classifier's expected accuracy on the same poses; (right) d from the
-    probe beside the dataset stage's same-time and pose-matched d."""
+    """One row per set: (left) per family and over all reached poses, the Bayes ceiling with
+    its interval and each classifier's expected accuracy on the same poses; (right) d from
+    the probe beside the dataset stage's same-time and pose-matched d."""
     import matplotlib.pyplot as plt
 
     sets = list(summary["sets"])
@@ -30,15 +30,17 @@ def ceiling_figure(summary: dict[str, Any]) -> Figure:
         ax.errorbar(x, 100 * ceiling, yerr=[100 * (ceiling - low), 100 * (high - ceiling)],
                     fmt="none", color="0.4", capsize=3)
         markers = "os^Dv"
-        for k, name in enumerate(entry["classifiers"]):
+        names = list(entry["classifiers"])
+        for k, name in enumerate(names):
             values = [g["classifiers"][name]["expected_accuracy"] or np.nan for g in groups]
-            ax.plot(x + (k - 1) * 0.18, 100 * np.array(values), markers[k % len(markers)],
-                    label=f"{name}: expected accuracy")
+            ax.plot(x + (k - (len(names) - 1) / 2) * 0.15, 100 * np.array(values),
+                    markers[k % len(markers)], label=f"{name}: expected accuracy")
         ax.set_xticks(x, families, fontsize=8)
         ax.set_ylim(40, 100)
         ax.set_ylabel("%")
-        ax.set_title(f"{set_name}: what {summary['repeats']} walks per pose allow, and what "
-                     "each classifier reaches on the same poses", fontsize=10)
+        ax.set_title(f"{set_name}: the ceiling of nominal approaches to the reached poses "
+                     f"({summary['repeats']} walks each), and each classifier there",
+                     fontsize=10)
         ax.legend(fontsize=7, loc="lower left")
         ax = axes[row, 1]
         dataset = entry.get("dataset", {}).get("families", {})

@@ -150,7 +150,13 @@ def memory_report(parts: dict[str, PatchSet], cfg: ProtocolsConfig, seed: list[i
 
 def _run_on_worker(job: RunJob, cfg: ProtocolsConfig, threshold: float,
                    protocols: list[str]) -> tuple[RunJob, dict[str, Any]]:
-    return job, train_run(job, cfg, threshold, protocols, side_by_side=True)
+    """One run in a worker process; the worker's stdout as it was afterwards (the run
+    prefixes its lines with its name, and the worker's next run has another)."""
+    stdout = sys.stdout
+    try:
+        return job, train_run(job, cfg, threshold, protocols, side_by_side=True)
+    finally:
+        sys.stdout = stdout
 
 
 def _cost(job: RunJob, sizes: dict[tuple[str, str], int], weights: dict[str, int]) -> int:
