@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -179,13 +180,22 @@ def test_repeats_beyond_the_trial_limit_are_named(tiny_project: Path):
 
 def test_sigterm_stops_the_workers_keeps_complete_files_and_says_so(tiny_project: Path):
     process = subprocess.Popen([sys.executable, "-m", "quadtrav.rollouts"], cwd=tiny_project,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    chunks: list[str] = []
+    reader = threading.Thread(target=lambda: chunks.extend(iter(
+        lambda: process.stderr.read(64), "")), daemon=True)
+    reader.start()
+    # Signal once the stage itself has counted two terrains (its progress bar), not when a
+    # second file appears: a worker renames its file a moment before the stage hears of it,
+    # and a signal in that moment would test the test's timing, not the stage.
     deadline = time.monotonic() + 300
-    out = tiny_project / "data/rollouts"
-    while time.monotonic() < deadline and len(list(out.glob("*.npz"))) < 2:
+    while time.monotonic() < deadline and "| 2/8 [" not in "".join(chunks):
         time.sleep(0.05)
     process.send_signal(signal.SIGTERM)  # to the stage alone, as a scheduler or kill would
-    _, stderr = process.communicate(timeout=60)
+    process.wait(timeout=120)
+    reader.join(timeout=10)
+    stderr = "".join(chunks)
+    out = tiny_project / "data/rollouts"
     assert process.returncode == 128 + signal.SIGTERM
     done = len(list(out.glob("*.npz")))
     assert 2 <= done < 8, f"the signal came too late to test stopping ({done} of 8 done)"

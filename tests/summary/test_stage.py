@@ -12,7 +12,7 @@ from quadtrav.summary.stage import run, summarise
 from ..conftest import ROOT
 
 INPUTS = ("metrics/baseline.json", "metrics/improved.json", "protocols.json", "ceiling.json",
-          "navigation.json")
+          "arrival.json", "navigation.json")
 
 
 @pytest.fixture
@@ -33,15 +33,26 @@ def test_every_figure_is_the_one_in_its_report(reports, isolated_mlflow):
     assert json.loads((reports / "summary.json").read_text()) == summary
     assert (reports / "summary.png").stat().st_size > 10_000
     protocols, ceiling = read(reports, "protocols.json"), read(reports, "ceiling.json")
+    arrival = read(reports, "arrival.json")["sets"]["test"]["states"]
     for model in ("baseline", "improved"):
         entry, metrics = summary["models"][model], read(reports, f"metrics/{model}.json")
         assert entry["test_accuracy"] == metrics["accuracy"]
         assert entry["paper_accuracy"] == protocols["paper"][model]
         assert entry["protocols"]["terrains"]["accuracy"] == \
             protocols["setups"][model]["protocols"]["terrains"]["mean"]["accuracy"]
-        assert entry["probe_expected_accuracy"] == \
-            ceiling["sets"]["test"]["classifiers"][model]["expected_accuracy"]
+        probe = ceiling["sets"]["test"]["classifiers"][model]
+        assert entry["probe"]["expected_accuracy"] == probe["expected_accuracy"]
+        assert entry["probe"]["gap_interval"] == probe["gap_interval"]
+        for state in ("nominal", "rest"):
+            assert entry["arrival_accuracy"][state] == \
+                arrival[state]["classifiers"][model]["accuracy"]
+        patches = protocols["setups"][model]["protocols"]["patches"]
+        assert entry["protocols"]["patches"]["passes"] == patches["mean"]["passes"]
+        assert entry["protocols"]["patches"]["memorizer_accuracy"] == \
+            patches["memorizer"]["pose"]["accuracy"]
     assert summary["label_ceiling"]["test"] == ceiling["sets"]["test"]["ceiling"]
+    assert summary["label_ceiling"]["reached_poses"] == ceiling["sets"]["test"]["reached_poses"]
+    assert summary["protocol_budget"] == protocols["budget"]
     navigation = read(reports, "navigation.json")
     assert summary["navigation"]["sources"]["none"]["success_rate"] == \
         navigation["sources"]["none"]["success_rate"]
