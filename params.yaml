@@ -245,7 +245,7 @@ protocols:
   holdout_share: 0.2
   fractions: [0.8, 0.1, 0.1]
   budget: {checks_per_pass: 4, patience_passes: 2, max_passes: 30}
-  seeds: [0, 1, 2]
+  seeds: [0]
   train_scored: 10000
   workers: 0
   leakage:

@@ -28,7 +28,11 @@ budget:
   checks_per_pass: 4
   patience_passes: 2
   max_passes: 30
-seeds: [0, 1, 2]       # every seed of every setup and split to its own plateau
+# every seed of every setup and split to its own plateau. One seed: on the 2-core machine the
+# deep model's patch-split run alone takes about two hours to its plateau (a check every 70 s,
+# a pass every 5 min, up to 30 passes), so three seeds of every run do not fit a session;
+# held-out terrains and trajectories were also trained on seeds 1 and 2 (docs/results.md)
+seeds: [0]
 train_scored: 10000    # training patches scored at every check in evaluation mode (seeded)
 workers: 0             # trainings side by side, one torch thread each; 0 = one per core
 # leakage: the share of test patches with a training patch of the same map within each

@@ -37,7 +37,9 @@ def protocols_markdown(result: dict[str, Any]) -> str:
     seed sd, the passes and training accuracy at the check picked, AUC, FPR, the
     memorizers' accuracy, the leakage at every radius, the paper's figure."""
     radii = _radii(result)
-    lines = ["| setup | protocol | accuracy (mean of seeds) [95% interval] | sd | passes at "
+    several = len(result["seeds"]) > 1
+    lines = ["| setup | protocol | accuracy" + (" (mean of seeds)" if several else "")
+             + " [95% interval] | seed sd | passes at "
              "the pick | train accuracy there | AUC | FPR | memorizer by pose (answers) | "
              "memorizer by content | leakage within " + " / ".join(map(_radius, radii))
              + " | paper |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -50,7 +52,8 @@ def protocols_markdown(result: dict[str, Any]) -> str:
             lines.append(
                 f"| {setup} ({entry['train_set']}) | {LABELS.get(protocol, protocol)} | "
                 f"**{_pct(row['mean']['accuracy'])}** [{_pct(low)}, {_pct(high)}] | "
-                f"{100 * (row['std']['accuracy'] or 0):.1f} pt | {row['mean']['passes']:.1f} | "
+                + (f"{100 * (row['std']['accuracy'] or 0):.1f} pt" if several else "n/a")
+                + f" | {row['mean']['passes']:.1f} | "
                 f"{_pct(row['mean']['train_acc'])} | "
                 f"{'n/a' if auc is None else f'{auc:.3f}'} | {_pct(row['mean']['fpr'])} | "
                 f"{_pct(pose['accuracy'])} ({_pct(pose['coverage'], 0)}) | "
@@ -270,8 +273,10 @@ def protocols_section(result: dict[str, Any] | None) -> list[str]:
         "`reports/protocols.json`): each run checks its own validation data every "
         f"1/{budget['checks_per_pass']} pass over its own training part and stops once "
         f"that has not improved for {budget['patience_passes']:g} passes (at most "
-        f"{budget['max_passes']:g}), seeds " + ", ".join(map(str, result["seeds"]))
-        + ", each to its own plateau; each protocol picks its check by its own rule (the "
+        f"{budget['max_passes']:g}), "
+        + (f"seeds {', '.join(map(str, result['seeds']))}, each" if len(result["seeds"]) > 1
+           else f"one seed ({result['seeds'][0]})")
+        + " to its own plateau; each protocol picks its check by its own rule (the "
         "best validation check; test as validation: the best test check). The memorizer "
         "learns nothing: each test patch takes the label of its nearest training patch of "
         "the same map by pose (heading scaled in, 1 degree as 1 cm; where the map has no "
@@ -279,7 +284,8 @@ def protocols_section(result: dict[str, Any] | None) -> list[str]:
         "its nearest training patch by height content (L2, a seeded subsample of test). "
         "Leakage: the share of test patches with a training patch of the same map within "
         f"each radius and {leak['yaw_deg']:g} degrees. Intervals: 95%, bootstrap over the "
-        "test terrains, mean of the seeds' bounds.", "",
+        "test terrains" + (", mean of the seeds' bounds." if len(result["seeds"]) > 1
+                           else "."), "",
         "![protocols](protocols.png)", "", protocols_markdown(result), "",
         verdict(result), "", "![accuracy against passes](protocols/curves.png)", "",
         "Every run, at the check its protocol picked:", "", seeds_markdown(result), "",
