@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from typing import Any
 
 import numpy as np
@@ -49,7 +50,7 @@ def summary_figure(summary: dict[str, Any]) -> Figure:
     left.axhline(summary["majority_accuracy"] * 100, color="grey", ls=":", lw=1.2,
                  label=f"always 'traversable': {summary['majority_accuracy']:.1%}")
     left.set_xticks(np.arange(len(protocols)),
-                    [LABELS[p].replace(" (", "\n(") for p in protocols], fontsize=9)
+                    [textwrap.fill(LABELS[p], 18) for p in protocols], fontsize=9)
     left.set_ylim(50, 100)
     left.set_ylabel("test accuracy (%)")
     budget = summary["protocol_budget"]
