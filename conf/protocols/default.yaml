@@ -29,8 +29,8 @@ budget:
   patience_passes: 2
   max_passes: 30
 # every seed of every setup and split to its own plateau. One seed: on the 2-core machine the
-# deep model's patch-split run alone takes about two hours to its plateau (a check every 70 s,
-# a pass every 5 min, up to 30 passes), so three seeds of every run do not fit a session;
+# deep model's patch-split run alone took 79 min to its plateau (81 checks of about a minute,
+# 20 passes; the cap of 30 would be about 2 hours), so three seeds of every run do not fit;
 # held-out terrains and trajectories were also trained on seeds 1 and 2 (docs/results.md)
 seeds: [0]
 train_scored: 10000    # training patches scored at every check in evaluation mode (seeded)

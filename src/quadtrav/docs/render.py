@@ -92,9 +92,9 @@ def glance(reports: Reports) -> str:
             + f" | {_pct(protocols['patches']['memorizer_accuracy'])} | "
             f"{protocols['patches']['passes']:.1f} |")
     ceiling = summary["label_ceiling"]
-    lines += ["", ("Every protocol's figure is the mean of " + f"{seeds} seeds, each"
-                   if seeds > 1 else "Every protocol's figure is one seed's run,")
-              + " trained to its own validation plateau (a check every "
+    runs = f"the mean of {seeds} seeds, each" if seeds > 1 else "one seed's run,"
+    lines += ["", f"Every protocol's figure is {runs} trained to its own validation plateau "
+                  "(a check every "
                   f"1/{budget['checks_per_pass']} pass, stopped after "
                   f"{budget['patience_passes']:g} passes without a better one, at most "
                   f"{budget['max_passes']:g}); the memorizer learns nothing: each test patch "

@@ -265,6 +265,7 @@ def protocols_section(result: dict[str, Any] | None) -> list[str]:
     if result is None:
         return lines + ["Not measured yet: run `dvc repro protocols`.", ""]
     budget = result["budget"]
+    several = len(result["seeds"]) > 1
     some = next(iter(result["setups"].values()))["protocols"]
     leak = next(iter(some.values()))["leakage"]
     lines += [
@@ -274,7 +275,7 @@ def protocols_section(result: dict[str, Any] | None) -> list[str]:
         f"1/{budget['checks_per_pass']} pass over its own training part and stops once "
         f"that has not improved for {budget['patience_passes']:g} passes (at most "
         f"{budget['max_passes']:g}), "
-        + (f"seeds {', '.join(map(str, result['seeds']))}, each" if len(result["seeds"]) > 1
+        + (f"seeds {', '.join(map(str, result['seeds']))}, each" if several
            else f"one seed ({result['seeds'][0]})")
         + " to its own plateau; each protocol picks its check by its own rule (the "
         "best validation check; test as validation: the best test check). The memorizer "
@@ -284,8 +285,7 @@ def protocols_section(result: dict[str, Any] | None) -> list[str]:
         "its nearest training patch by height content (L2, a seeded subsample of test). "
         "Leakage: the share of test patches with a training patch of the same map within "
         f"each radius and {leak['yaw_deg']:g} degrees. Intervals: 95%, bootstrap over the "
-        "test terrains" + (", mean of the seeds' bounds." if len(result["seeds"]) > 1
-                           else "."), "",
+        "test terrains" + (", mean of the seeds' bounds." if several else "."), "",
         "![protocols](protocols.png)", "", protocols_markdown(result), "",
         verdict(result), "", "![accuracy against passes](protocols/curves.png)", "",
         "Every run, at the check its protocol picked:", "", seeds_markdown(result), "",
