@@ -25,9 +25,10 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from typing import Any
 
 
@@ -123,16 +124,33 @@ def run_jobs(function: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
     pool.shutdown()
 
 
-def _stop(pool: ProcessPoolExecutor) -> None:
+def _stop(pool: ProcessPoolExecutor, timeout_s: float = 5.0) -> None:
     """Cancel what has not started and end the workers now (their jobs write atomically,
-    so a job cut short leaves no file)."""
+    so a job cut short leaves no file). When this returns, no worker runs any more: a stage
+    that then counts the files on disk counts what is kept.
+
+    The workers are reaped by :mod:`multiprocessing` itself (``active_children``), never
+    by another ``waitpid``: a worker reaped behind its back looks alive to it forever, and
+    the pool's manager thread would then wait for it without end."""
     import psutil
 
-    children = psutil.Process().children(recursive=True)
+    workers = multiprocessing.active_children()  # the pool's (not the resource tracker)
+    descendants = []
+    for worker in workers:
+        with suppress(psutil.NoSuchProcess):
+            descendants += psutil.Process(worker.pid).children(recursive=True)
     pool.shutdown(wait=False, cancel_futures=True)
-    for child in children:
-        child.terminate()
-    psutil.wait_procs(children, timeout=5)
+    for worker in workers:
+        worker.terminate()
+    deadline = time.monotonic() + timeout_s
+    while multiprocessing.active_children() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    for worker in multiprocessing.active_children():
+        worker.kill()
+        worker.join()
+    for child in descendants:  # a worker's own children, if any (not ours to reap)
+        with suppress(psutil.NoSuchProcess):
+            child.kill()
 
 
 def _dask_jobs(function: Callable[[Any], Any], jobs: Sequence[Any],

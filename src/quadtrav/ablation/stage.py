@@ -150,8 +150,11 @@ def run(cell: str, params: Path = Path("params.yaml"), overrides: list[str] | No
                                  scheduler):
                 print(f"ablation {cell}: seed {seed} done", flush=True)
         except Interrupted as stop:
+            done = sum(_done(cell_dir / f"s{seed}.config.json", cell_dir / f"s{seed}.json",
+                             fingerprint(*seed_config(params, overrides, cell, seed), data_dir))
+                       for seed in seeds)  # on disk, once every worker has stopped
             print(f"ablation {cell}: stopped by {signal.Signals(stop.signum).name}: "
-                  f"{len(seeds) - len(todo) + stop.done} of {len(seeds)} seeds done and "
+                  f"{done} of {len(seeds)} seeds done and "
                   "kept; `dvc repro` resumes the rest", file=sys.stderr)
             raise SystemExit(128 + stop.signum) from None
     else:  # here, one after another: each training uses every core

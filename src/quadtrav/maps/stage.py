@@ -147,6 +147,14 @@ def labeled_set(dataset_file: Path) -> Any:
     return _LOADED[key]
 
 
+def _terrain_done(job: TerrainJob) -> bool:
+    """Whether every map of the job's terrain is on disk with the fingerprint it needs."""
+    return all(_kept(job.maps_dir / name / job.heightmap_file.name,
+                     map_fingerprint(job.heightmap_file, classifier_file, job.patch, job.maps,
+                                     job.code_sha)) is not None
+               for name, classifier_file in job.classifiers)
+
+
 def map_terrain(job: TerrainJob) -> tuple[str, int, dict[str, float]]:
     """Write one terrain's missing maps and its figure: the terrain's name, how many maps
     were computed, and each classifier's traversable share. A map whose fingerprint
@@ -223,8 +231,9 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
             for name, share in shares.items():
                 summary.setdefault(name, {})[terrain] = share
     except Interrupted as stop:
+        done = sum(_terrain_done(job) for job in jobs)  # on disk, the workers stopped
         print(f"maps: stopped by {signal.Signals(stop.signum).name} on {scheduler}: "
-              f"{stop.done} of {len(jobs)} terrains done and kept in {maps_dir}/; "
+              f"{done} of {len(jobs)} terrains done and kept in {maps_dir}/; "
               "`dvc repro` resumes the rest", file=sys.stderr)
         raise SystemExit(128 + stop.signum) from None
     kept = len(jobs) * len(files) - computed

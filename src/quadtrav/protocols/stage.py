@@ -237,7 +237,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                 results[(job.setup, job.split, job.seed)] = train_run(
                     job, cfg, threshold, list(cfg.protocols), side_by_side=False)
     except Interrupted as stop:
-        done = total - len(jobs) + stop.done
+        # on disk, once every worker has stopped
+        done = total - len(jobs) + sum(kept_result(job) is not None for job in jobs)
         print(f"protocols: stopped by {signal.Signals(stop.signum).name}: {done} of {total} "
               "runs done and kept in data/protocols/; `dvc repro` resumes the rest",
               file=sys.stderr)

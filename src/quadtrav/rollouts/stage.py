@@ -227,7 +227,9 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
                     bar.set_postfix_str(f"{simulated:.0f} sim-s, {speed:.1f} sim-s per wall-s")
                     bar.update()
         except Interrupted as stop:
-            kept = len(files) - len(todo) + stop.done
+            # counted on disk once every worker has stopped: a worker may have finished
+            # its file after its result's last report
+            kept = sum(is_done(out_dir / f"{name}{SUFFIX}", digests[name]) for name in files)
             print(f"rollouts: stopped by {signal.Signals(stop.signum).name} on {where}: "
                   f"{kept} of {len(files)} terrains done and kept in {out_dir}/; "
                   "`dvc repro` resumes the rest", file=sys.stderr)
