@@ -187,7 +187,7 @@ models:
     dense: 128
     dropout: 0.5
     zero_sum_first_layer: true
-train: {seed: 0, max_samples: 1750000, epoch_samples: 0, max_epochs: 100, patience: 2,
+train: {seed: 0, max_samples: 1750000, epoch_samples: 88000, max_epochs: 100, patience: 3,
   batch_size: 256, val_set: val, num_workers: 0, accelerator: auto, deterministic: true,
   num_threads: 2, progress_bar: true, target: hard, mirror: true, schedule: constant}
 optimizers:
@@ -204,6 +204,7 @@ ablation:
   max_samples: 200000
   epoch_samples: 100000
   patience: 2
+  workers: 0
   cells:
     baseline-train12-adadelta: {model: baseline, train_set: train12, optimizer: adadelta}
     baseline-train60-adadelta: {model: baseline, train_set: train60, optimizer: adadelta}
@@ -240,6 +241,22 @@ study:
   test_set: test
   threshold: 0.5
 protocols:
+  setups: {baseline: baseline-train12-adadelta, improved: improved-train60-adam}
+  protocols: [terrains, trajectories, patches, patches_test_as_val]
+  holdout_share: 0.2
+  fractions: [0.8, 0.1, 0.1]
+  budget: {checks_per_pass: 4, patience_passes: 0.75, max_passes: 2}
+  seeds: [0]
+  train_scored: 10000
+  workers: 0
+  leakage:
+    radii_m: [0.025, 0.05, 0.1]
+    yaw_deg: 5.0
+    reference_m: 0.05
+  memorizer: {metres_per_degree: 0.01, content_queries: 2000}
+  bootstrap: 1000
+  seed: 0
+protocols_long:
   setups: {baseline: baseline-train12-adadelta, improved: improved-train60-adam}
   protocols: [terrains, trajectories, patches, patches_test_as_val]
   holdout_share: 0.2

@@ -16,6 +16,7 @@ defaults:
   - ablation: default
   - study: default
   - protocols: default
+  - protocols@protocols_long: long   # the long curves' profile (profiles/protocols_long/)
   - evaluate: default
   - calibration: default
   - ceiling: default

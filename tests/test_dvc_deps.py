@@ -23,10 +23,40 @@ from .conftest import ROOT
 PACKAGE_DEPS = "src/quadtrav"
 
 
+def pipeline_files() -> list[Path]:
+    """dvc.yaml and each kept profile's ``profiles/<name>/dvc.yaml``."""
+    return [ROOT / "dvc.yaml", *sorted((ROOT / "profiles").glob("*/dvc.yaml"))]
+
+
 def stages() -> dict[str, dict]:
-    """Each stage of dvc.yaml (a foreach stage by its ``do`` body)."""
-    raw = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-    return {name: stage.get("do", stage) for name, stage in raw.items()}
+    """Each stage of dvc.yaml and of the profiles (a foreach stage by its ``do`` body), a
+    profile's named ``<file>:<stage>`` as DVC names it."""
+    found = {}
+    for path in pipeline_files():
+        prefix = "" if path.parent == ROOT else f"{path.relative_to(ROOT).as_posix()}:"
+        raw = yaml.safe_load(path.read_text())["stages"]
+        found.update({f"{prefix}{name}": stage.get("do", stage) for name, stage in raw.items()})
+    return found
+
+
+def test_the_default_pipeline_holds_no_profile_stage_and_needs_none():
+    default = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    profiles = {name: stage for name, stage in stages().items() if ":" in name}
+    assert {"profiles/study/dvc.yaml:study",
+            "profiles/protocols_long/dvc.yaml:protocols_long"} <= set(profiles)
+    assert not {name.split(":")[1] for name in profiles} & set(default)
+
+    def paths(stage: dict, key: str) -> set[str]:
+        return {next(iter(e)) if isinstance(e, dict) else e for e in stage.get(key, [])}
+
+    made_by_profiles = set().union(*(paths(s, k) for s in profiles.values()
+                                     for k in ("outs", "metrics", "plots")))
+    needed_by_default = set().union(*(paths(s.get("do", s), "deps") for s in default.values()))
+    # a default stage reading a profile's output would pull the profile into `dvc repro`
+    assert not {d for d in needed_by_default for out in made_by_profiles
+                if d == out or d.startswith(f"{out}/") or out.startswith(f"{d}/")}
+    for stage in profiles.values():
+        assert stage.get("wdir") == "../.."  # paths as the default pipeline's
 
 
 def code_deps(stage: dict) -> list[str]:

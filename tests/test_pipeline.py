@@ -66,8 +66,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     first = dvc("repro")
     stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved", "experiment",
               "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "calibrate", "maps",
-              "protocols", "ceiling", "arrival", "compare", "navigate", "summary", "study",
-              "scaling")
+              "protocols", "ceiling", "arrival", "compare", "navigate", "summary", "scaling")
     for stage in stages:
         assert f"Running stage '{stage}'" in first, stage
     for model in ("baseline", "improved"):
@@ -99,11 +98,15 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     assert summary["models"]["improved"]["test_accuracy"] == \
         workspace["reports/metrics/improved.json"]["data"]["accuracy"]
     assert (repo_copy / "reports/summary.png").is_file()
-    study = workspace["reports/study.json"]["data"]
+    assert "Running stage 'profiles/" not in first  # the profiles' stages: not by default
+    profile = dvc("repro", "profiles/study/dvc.yaml")
+    assert "Running stage 'profiles/study/dvc.yaml:study'" in profile
+    assert "Running stage 'train@" not in profile  # upstream is up to date: nothing else
+    study = json.loads((repo_copy / "reports/study/study.json").read_text())
     levers = yaml.safe_load((ROOT / "conf/study/default.yaml").read_text())["levers"]
     assert set(study["levers"]) == set(levers)  # every default lever trained and drawn
     for lever in set(levers) - {study["reference"]}:
-        assert (repo_copy / f"reports/study/{lever}.png").is_file()
+        assert (repo_copy / f"reports/study/figures/{lever}.png").is_file()
     # read from the file: DVC's metrics view keeps numbers only, not the points' lists
     scaled = json.loads((repo_copy / "reports/scaling.json").read_text())["series"]
     assert [p["cell"] for p in scaled["improved"]["points"]] == ["improved-tiny"]
@@ -120,8 +123,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     # the experiment follows the ablation grid too: it reuses a cell's seed trained from its
     # own config (quadtrav.experiment.run.ablation_seed_for)
     for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare",
-                  "navigate", "experiment", "protocols", "ceiling", "arrival", "summary",
-                  "study"):
+                  "navigate", "experiment", "protocols", "ceiling", "arrival", "summary"):
         assert f"Running stage '{stage}'" in second, stage
     for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny"):
         assert f"Running stage '{stage}'" not in second, stage

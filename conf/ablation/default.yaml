@@ -11,6 +11,7 @@ seeds: [0, 1, 2]
 max_samples: 200000   # 0.8 passes over train60, 3.8 over train12
 epoch_samples: 100000 # two validation checks per run, equally spaced for every cell
 patience: 2           # no early stop within the budget: the better of the two checks counts
+workers: 0            # seeds side by side, one torch thread each; 0 = one per core
 cells:
   # the 2 x 2 (architecture x data), each with the paper's optimizer for its architecture
   baseline-train12-adadelta: {model: baseline, train_set: train12, optimizer: adadelta}

@@ -8,6 +8,7 @@ seeds: [0, 1, 2]
 max_samples: 200000
 epoch_samples: 100000
 patience: 2
+workers: 0            # seeds side by side, one torch thread each; 0 = one per core
 cells:
   baseline-train12-adadelta: {model: baseline, train_set: train12, optimizer: adadelta}
   baseline-train30-adadelta: {model: baseline, train_set: train30, optimizer: adadelta}

@@ -17,21 +17,18 @@ setups:
 protocols: [terrains, trajectories, patches, patches_test_as_val]
 holdout_share: 0.2
 fractions: [0.8, 0.1, 0.1]
-# One budget rule for every run of every protocol: a random patch split rewards memorising
-# near-copies, and memorising takes passes (the shallow baseline, given 3.7 passes of
-# train12's patch split under the ablation's 200k samples, gained 9 points over held-out
-# terrain; the deep model, given 0.7 of train60's, gained 2). So each run trains to its own
-# validation plateau: a check every 1/checks_per_pass pass over its own training part
-# (validation, test and a training subsample scored each time), stopping after
-# patience_passes without a better validation accuracy, at most max_passes.
+# One budget rule for every run of every protocol: a check every 1/checks_per_pass pass over
+# its own training part (validation, test and a training subsample scored each time),
+# stopping after patience_passes without a better validation accuracy, at most max_passes.
+# The pipeline's budget is short: a patience of 3/4 pass and a cap of two passes, so the
+# stage stays within minutes on 2 cores. A random patch split rewards memorising
+# near-copies, and memorising takes passes, so the leaky protocols' full gain shows only
+# under the long curves' profile (conf/protocols/long.yaml, reports/protocols_long/: a
+# patience of two passes, up to 30), which the README's verdict quotes.
 budget:
   checks_per_pass: 4
-  patience_passes: 2
-  max_passes: 30
-# every seed of every setup and split to its own plateau. One seed: on the 2-core machine the
-# deep model's patch-split run alone took 79 min to its plateau (81 checks of about a minute,
-# 20 passes; the cap of 30 would be about 2 hours), so three seeds of every run do not fit;
-# held-out terrains and trajectories were also trained on seeds 1 and 2 (docs/results.md)
+  patience_passes: 0.75
+  max_passes: 2
 seeds: [0]
 train_scored: 10000    # training patches scored at every check in evaluation mode (seeded)
 workers: 0             # trainings side by side, one torch thread each; 0 = one per core

@@ -1,29 +1,20 @@
 # Trainer settings shared by every model (train@baseline and train@improved).
 #
-# Budget, for `dvc repro` of both models in well under 45 min on 2 CPU cores: every run sees
-# at most max_samples training patches, i.e. epochs = min(max_epochs, ceil(max_samples /
-# training patches)). 1.75M is 8 epochs of the default train60 (241,604 patches) and 37 of
-# train12 (48,103), the same number of updates for every dataset, so the architecture x dataset grid
-# compares like with like (IDSIA's model saw ~750k samples). At the measured ~1,200
-# samples/s (improved) and ~5,000 (baseline) on 32 x 32 patches that is ~25 min for
-# improved on train60 and ~6 min for the baseline on train12, plus a validation pass per
-# epoch (~0.5 min per epoch for improved, ~5 s for the baseline).
+# Budget: every run sees at most max_samples training patches, in checks of epoch_samples
+# fresh random patches (one validation pass over train.val_set after each), the same count
+# for every training set, so the architecture x dataset grid compares like with like.
 seed: 0
-max_samples: 1750000
-epoch_samples: 0       # samples per epoch; 0 = one full pass over the training set
-max_epochs: 100        # a cap; the sample budget above sets the epochs in practice
-# Early stopping, chosen from the measured curves (reports/train/<model>_curves.csv of the
-# run at commit a61dc5a, patience 5): val accuracy by epoch, improved on train60 84.6, 84.5,
-# 83.2, 82.6, 83.8, 82.8% (best at 1, then it overfits: train accuracy climbs 84 -> 89%);
-# baseline on train12 80.9, 78.4, 81.6, 80.7, 81.2, 79.4, 80.9, 80.0% (best at 3). No epoch
-# after the third beat an earlier best, so patience 2 stops improved after epoch 3 and the
-# baseline after 5 (was 6 and 8) with the same best epoch and, training being
-# deterministic, the same weights: about 15 of improved's 30 min saved.
-# The first run with it (at 8617652, channels-last weights: the same training with its
-# float sums reordered, so a new draw of the weights): improved 84.42, 84.45, 83.55, 83.29%
-# (best at 2, stopped after 4), baseline 81.52, 78.81, 81.54, 80.98, 80.85% (best at 3,
-# stopped after 5); 6.8 and 0.5 min.
-patience: 2            # epochs without a better val accuracy before stopping early
+max_samples: 1750000   # a cap (5 passes of train60, 26 of train12); patience ends runs first
+# A validation check every epoch_samples fresh random patches: a quarter pass of train60
+# (352,274 patches), the same count for either training set, and patience in checks. With a
+# check per whole pass (epoch_samples 0) and patience 2, the improved model's best was its
+# second of four passes (val 84.23, 84.32, 83.89, 84.23%, reports/train/ at e7d963a) and the
+# baseline's its first of three (82.31, 80.13, 77.60%): half or more of each run confirmed a
+# best already found. A quarter-pass check finds the best within a quarter pass, and
+# patience 3 stops three quarters of a pass of train60 after it.
+epoch_samples: 88000   # samples per check; 0 = one full pass over the training set
+max_epochs: 100        # a cap; the sample budget above sets the checks in practice
+patience: 3            # checks without a better val accuracy before stopping early
 batch_size: 256
 val_set: val           # other terrains than any training set: no patch-level split
 num_workers: 0         # batches are one indexing call; loader processes would take the cores

@@ -32,6 +32,14 @@ from contextlib import contextmanager, suppress
 from typing import Any
 
 
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity; all of them off Linux)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def scheduler_address() -> str | None:
     """The Dask scheduler the stages send their jobs to, or None for local processes: Dask's
     ``scheduler-address`` setting, which the environment variable ``DASK_SCHEDULER_ADDRESS``

@@ -84,9 +84,10 @@ def test_the_study_trains_every_lever_chooses_on_val_and_resumes(study_project, 
     short = report["levers"]["short"]["setups"]
     assert short["improved"]["gain_val"]["verdict"] == "loses"
     assert "short" not in report["adopt"]
-    assert json.loads(Path("reports/study.json").read_text()) == report
-    assert Path("reports/study/short.png").is_file() and Path("reports/study/study.png").is_file()
-    assert not Path("reports/study/paper.png").exists()
+    assert json.loads(Path("reports/study/study.json").read_text()) == report
+    figures = Path("reports/study/figures")
+    assert (figures / "short.png").is_file() and (figures / "study.png").is_file()
+    assert not Path("reports/study/figures/paper.png").exists()
 
     stamps = {p: p.stat().st_mtime_ns for p in Path("data/study").rglob("best.ckpt")}
     # another default patch in the project's config changes nothing the study reads

@@ -29,6 +29,10 @@ class AblationConfig:
     epoch_samples: int
     patience: int
     cells: dict[str, CellConfig] = field(default_factory=dict)
+    workers: int = 0
+    """Seeds trained side by side, in processes of one torch thread each; 0 = one per core.
+    Every seed trains on one thread however many run at once, so its weights are the same
+    bytes whatever ``workers`` is."""
 
 
 def ablation_config(cfg: DictConfig, where: str | Path = "params.yaml") -> AblationConfig:
@@ -40,6 +44,8 @@ def ablation_config(cfg: DictConfig, where: str | Path = "params.yaml") -> Ablat
     for name in ("max_samples", "epoch_samples", "patience"):
         if getattr(ablation, name) < 1:
             raise QuadtravError(f"{where}: ablation.{name}", "must be at least 1")
+    if ablation.workers < 0:
+        raise QuadtravError(f"{where}: ablation.workers", "must not be negative")
     models, optimizers = cfg.get("models", {}), cfg.get("optimizers", {})
     for name, cell in ablation.cells.items():
         if cell.model not in models:

@@ -23,10 +23,13 @@ the ``compare`` stage, which evaluates every checkpoint here.
 
 Each seed is one MLflow run ``ablation-<cell>-s<seed>``, tagged ``cell`` and ``ablation``.
 
-Seeds train one after another in this process (each training uses every core), or, with a
-Dask scheduler configured (:func:`quadtrav.parallel.scheduler_address`), all at once on that
-cluster's workers, which log to this process's tracking store (on a cluster: a tracking
-server, ``MLFLOW_TRACKING_URI``, or a store on the filesystem they share).
+Seeds train side by side, ``ablation.workers`` local processes (0: one per core) of one
+torch thread each: a small CNN on two threads is far from twice as fast as on one
+(``benchmarks/bench_side_by_side.py``), and every seed trains on one thread however many
+run, so its weights do not depend on the worker count. With a Dask scheduler configured
+(:func:`quadtrav.parallel.scheduler_address`) they run on that cluster's workers instead,
+which log to this process's tracking store (on a cluster: a tracking server,
+``MLFLOW_TRACKING_URI``, or a store on the filesystem they share).
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ from quadtrav.atomic import write_json
 from quadtrav.config import load_params, run_stage_work, stage_parser
 from quadtrav.errors import QuadtravError
 from quadtrav.fingerprint import code_sha256, files_sha256
-from quadtrav.parallel import Interrupted, run_jobs, scheduler_address
+from quadtrav.parallel import Interrupted, available_cores, run_jobs, scheduler_address
 
 STAGE_MODULE = "quadtrav.ablation.__main__"
 DATA_DIR = Path("data/datasets")
@@ -71,7 +74,8 @@ def seed_config(params: Path, overrides: list[str], cell_name: str, seed: int
     model.optimizer = OmegaConf.to_container(cfg.optimizers[cell.optimizer], resolve=True)
     cfg.train.merge_with({"seed": seed, "max_samples": ablation.max_samples,
                           "epoch_samples": ablation.epoch_samples,
-                          "patience": ablation.patience})
+                          "patience": ablation.patience, "num_threads": 1,
+                          "progress_bar": False})
     return cfg, cell.model
 
 
@@ -128,7 +132,8 @@ def run(cell: str, params: Path = Path("params.yaml"), overrides: list[str] | No
         out_dir: Path = OUT_DIR, reports_dir: Path = REPORTS_DIR,
         data_dir: Path = DATA_DIR) -> dict[str, Any]:
     overrides = list(overrides or [])
-    seeds = ablation_config(load_params(params, overrides), params).seeds
+    ablation = ablation_config(load_params(params, overrides), params)
+    seeds = ablation.seeds
     cell_dir = out_dir / cell
     todo: list[SeedJob] = []
     for index, seed in enumerate(seeds, 1):
@@ -141,13 +146,16 @@ def run(cell: str, params: Path = Path("params.yaml"), overrides: list[str] | No
             todo.append(SeedJob(cell, seed, cfg, model, params.resolve(), data_dir.resolve(),
                                 cell_dir.resolve(), wanted))
     scheduler = scheduler_address()
-    if scheduler and todo:
-        print(f"ablation {cell}: seeds {', '.join(str(job.seed) for job in todo)} on "
-              f"{scheduler}", flush=True)
+    workers = min(ablation.workers or available_cores(), max(len(todo), 1))
+    if todo and (scheduler or workers > 1):
+        where = scheduler or f"{workers} local processes of one torch thread each"
+        print(f"ablation {cell}: seeds {', '.join(str(job.seed) for job in todo)} side by "
+              f"side on {where}", flush=True)
         store = tracking.tracking_uri()
+        tracking.open_store()  # here, before the workers would race to create its tables
         try:
-            for seed in run_jobs(_train_seed_on_worker, [(job, store) for job in todo], 1,
-                                 scheduler):
+            for seed in run_jobs(_train_seed_on_worker, [(job, store) for job in todo],
+                                 workers, scheduler):
                 print(f"ablation {cell}: seed {seed} done", flush=True)
         except Interrupted as stop:
             done = sum(_done(cell_dir / f"s{seed}.config.json", cell_dir / f"s{seed}.json",
@@ -157,7 +165,7 @@ def run(cell: str, params: Path = Path("params.yaml"), overrides: list[str] | No
                   f"{done} of {len(seeds)} seeds done and "
                   "kept; `dvc repro` resumes the rest", file=sys.stderr)
             raise SystemExit(128 + stop.signum) from None
-    else:  # here, one after another: each training uses every core
+    else:  # one seed to train here, on one torch thread as side by side
         for job in todo:
             print(f"ablation {cell}: seed {job.seed} ({seeds.index(job.seed) + 1}/"
                   f"{len(seeds)})", flush=True)

@@ -69,10 +69,10 @@ from quadtrav.evaluate.stage import load_set
 from quadtrav.fingerprint import code_sha256, file_sha256, fingerprint
 from quadtrav.heightmap import Heightmap
 from quadtrav.npz import load_npz, npz_bytes
-from quadtrav.parallel import worker_pool
+from quadtrav.parallel import available_cores, worker_pool
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.records import END_REASONS
-from quadtrav.rollouts.stage import available_cores, robot_config, section_from_dict, terrains_of
+from quadtrav.rollouts.stage import robot_config, section_from_dict, terrains_of
 
 WALKS_MODULE = "quadtrav.ceiling.walks"
 """The code each terrain's walks depend on (with everything it imports)."""

@@ -374,10 +374,10 @@ def symmetry(reports: Reports) -> str:
 
 
 def study(reports: Reports) -> str:
-    """The classifier study (``reports/study.json``): per lever and architecture, the best
+    """The classifier study (``reports/study/study.json``): per lever and architecture, the best
     validation accuracy over seeds, its gain over the reference and the verdict, then the
     test figures of the same checkpoints."""
-    report = reports.json("study.json")
+    report = reports.json("study/study.json")
     reference = report["reference"]
     setups = list(report["setups"])
     head = " | ".join(f"{setup}: val (gain, verdict)" for setup in setups)

@@ -365,7 +365,7 @@ def walk(heightmap_files: list[Path], sources: list[str], maps_dir: Path,
          robot: RobotConfig, end: Any, desc: str) -> list[dict[str, Any]]:
     """Every episode of every source on every terrain, once per planner setting; one
     result per (terrain, setting), each record tagged with its ``setting`` index."""
-    from quadtrav.rollouts.stage import available_cores
+    from quadtrav.parallel import available_cores
 
     files = map_files(sources, heightmap_files, maps_dir)
     jobs = [(f, sources, {s: files[s, f.stem] for s in sources if s != NONE},

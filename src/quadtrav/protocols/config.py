@@ -81,15 +81,17 @@ class ProtocolsConfig:
     seed: int = 0
 
 
-def protocols_config(cfg: DictConfig, where: str | Path = "params.yaml"
+def protocols_config(cfg: DictConfig, where: str | Path = "params.yaml",
+                     section_name: str = "protocols"
                      ) -> tuple[ProtocolsConfig, AblationConfig]:
-    """Validate ``protocols``: known protocols, setups that name ablation cells, a budget,
-    distinct seeds."""
-    protocols = section(cfg, "protocols", ProtocolsConfig, where)
+    """Validate ``protocols`` (or another section of the same schema, ``section_name``: the long
+    curves' profile reads ``protocols_long``): known protocols, setups that name ablation
+    cells, a budget, distinct seeds."""
+    protocols = section(cfg, section_name, ProtocolsConfig, where)
     ablation = ablation_config(cfg, where)
 
     def bad(key: str, problem: str) -> QuadtravError:
-        return QuadtravError(f"{where}: protocols.{key}", problem)
+        return QuadtravError(f"{where}: {section_name}.{key}", problem)
 
     unknown = [name for name in protocols.protocols if name not in PROTOCOLS]
     if unknown or not protocols.protocols:

@@ -40,10 +40,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import signal
 import sys
 import time
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -53,12 +53,12 @@ from omegaconf import OmegaConf
 
 from quadtrav import tracking
 from quadtrav.atomic import write_csv, write_json
-from quadtrav.config import load_params, run_stage
+from quadtrav.config import load_params, run_stage_work, stage_parser
 from quadtrav.dataset.records import PatchSet
 from quadtrav.evaluate.config import evaluate_config
 from quadtrav.evaluate.stage import load_set
 from quadtrav.fingerprint import file_sha256
-from quadtrav.parallel import Interrupted, run_jobs, scheduler_address
+from quadtrav.parallel import Interrupted, available_cores, run_jobs, scheduler_address
 from quadtrav.protocols.config import PROTOCOLS, ProtocolsConfig, protocols_config
 from quadtrav.protocols.memory import (
     distance_quantiles,
@@ -82,12 +82,37 @@ from quadtrav.protocols.runs import (
 )
 
 DATA_DIR = Path("data/datasets")
-OUT_DIR = Path("data/protocols")
-REPORT = Path("reports/protocols.json")
-FIGURE = Path("reports/protocols.png")
-CURVES = Path("reports/protocols/curves.csv")
-CURVES_FIGURE = Path("reports/protocols/curves.png")
-LEAKAGE_FIGURE = Path("reports/protocols/leakage.png")
+SECTION = "protocols"
+"""The pipeline's section; a profile's (``protocols_long``) writes under its own name."""
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """Where a section's runs and reports go: the pipeline's ``protocols`` section writes
+    ``data/protocols/``, ``reports/protocols.{json,png}`` and ``reports/protocols/``; a
+    profile's section ``<name>`` writes ``data/<name>/`` and everything under
+    ``reports/<name>/``."""
+
+    runs: Path
+    report: Path
+    figure: Path
+    curves: Path
+    curves_figure: Path
+    leakage_figure: Path
+
+    @classmethod
+    def of(cls, name: str = SECTION, data: Path = Path("data"),
+           reports: Path = Path("reports")) -> Outputs:
+        folder = reports / name
+        if name == SECTION:
+            return cls(data / name, reports / f"{name}.json", reports / f"{name}.png",
+                       folder / "curves.csv", folder / "curves.png", folder / "leakage.png")
+        return cls(data / name, folder / "protocols.json", folder / "protocols.png",
+                   folder / "curves.csv", folder / "curves.png", folder / "leakage.png")
+
+
+OUT_DIR = Outputs.of().runs
+REPORT = Outputs.of().report
 SUMMARY_KEYS = (*METRICS, "passes", "train_acc")
 
 
@@ -165,12 +190,15 @@ def _cost(job: RunJob, sizes: dict[tuple[str, str], int], weights: dict[str, int
 
 
 def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
-        data_dir: Path = DATA_DIR, out_dir: Path = OUT_DIR, report: Path = REPORT,
-        figure: Path = FIGURE, curves: Path = CURVES) -> dict[str, Any]:
+        data_dir: Path = DATA_DIR, name: str = SECTION,
+        outputs: Outputs | None = None) -> dict[str, Any]:
+    """Train, score and report every run of section ``name`` of ``params``."""
     began = time.time()
+    out = outputs or Outputs.of(name)
+    out_dir = out.runs
     overrides = list(overrides or [])
     loaded = load_params(params, overrides)
-    cfg, ablation = protocols_config(loaded, params)
+    cfg, ablation = protocols_config(loaded, params, name)
     evaluate = evaluate_config(loaded, params)
     threshold = evaluate.threshold
     val_file = data_dir / f"{loaded.train.val_set}.npz"
@@ -178,9 +206,10 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     held_out = "terrains" in cfg.protocols
     val = load_set(val_file) if held_out else None
     test = load_set(test_file) if held_out else None
-    workers = cfg.workers or _cores()
+    workers = cfg.workers or available_cores()
     threads = 1 if workers > 1 else int(loaded.train.num_threads)
     store = tracking.tracking_uri()
+    tracking.open_store()  # here, before side-by-side workers would race to create its tables
     code = runs_code()
     splits = list(dict.fromkeys(SPLIT_OF[p] for p in cfg.protocols))
     jobs, results, memory, sizes, weights, sets = [], {}, {}, {}, {}, {}
@@ -239,22 +268,22 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     except Interrupted as stop:
         # on disk, once every worker has stopped
         done = total - len(jobs) + sum(kept_result(job) is not None for job in jobs)
-        print(f"protocols: stopped by {signal.Signals(stop.signum).name}: {done} of {total} "
-              "runs done and kept in data/protocols/; `dvc repro` resumes the rest",
+        print(f"{name}: stopped by {signal.Signals(stop.signum).name}: {done} of {total} "
+              f"runs done and kept in {out_dir}/; `dvc repro` resumes the rest",
               file=sys.stderr)
         raise SystemExit(128 + stop.signum) from None
 
     result = assemble(cfg, sets, results, memory, evaluate, splits)
-    write_json(report, result)
-    write_csv(curves, CURVE_COLUMNS, curve_rows(results))
+    write_json(out.report, result)
+    write_csv(out.curves, CURVE_COLUMNS, curve_rows(results))
     from quadtrav.figures import save_png
     from quadtrav.protocols.report import curves_figure, leakage_figure, protocols_figure
 
-    save_png(protocols_figure(result), figure)
-    save_png(curves_figure(result, results), CURVES_FIGURE)
+    save_png(protocols_figure(result), out.figure)
+    save_png(curves_figure(result, results), out.curves_figure)
     save_png(leakage_figure(result, {k: v["_distance"] for k, v in memory.items()}),
-             LEAKAGE_FIGURE)
-    with tracking.start_run("protocols", params={"setups": json.dumps(cfg.setups),
+             out.leakage_figure)
+    with tracking.start_run(name, params={"setups": json.dumps(cfg.setups),
                                                  "seeds": json.dumps(cfg.seeds),
                                                  "budget": json.dumps(cfg.budget.__dict__),
                                                  "seed": cfg.seed}, started=began):
@@ -269,19 +298,13 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                                 ("leakage", row["leakage"]["at_reference"]),
                                 ("memorizer_accuracy", row["memorizer"]["pose"]["accuracy"]))
                             if value is not None})
-        for path in (report, figure, curves, CURVES_FIGURE, LEAKAGE_FIGURE):
+        for path in (out.report, out.figure, out.curves, out.curves_figure,
+                     out.leakage_figure):
             mlflow.log_artifact(str(path))
     from quadtrav.protocols.report import protocols_summary
 
     print(protocols_summary(result))
     return result
-
-
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
 
 
 def assemble(cfg: ProtocolsConfig, sets: dict[str, tuple[str, str, int]],
@@ -327,5 +350,10 @@ def curve_rows(results: dict[tuple[str, str, int], dict[str, Any]]) -> list[list
 
 
 def main(argv: list[str] | None = None) -> None:
-    run_stage("python -m quadtrav.protocols", __doc__, "protocols.setups={baseline: "
-              "baseline-train12-adadelta}", run, argv)
+    parser = stage_parser("python -m quadtrav.protocols", __doc__,
+                          "protocols.setups={baseline: baseline-train12-adadelta}")
+    parser.add_argument("--section", default=SECTION,
+                        help="the section of params to run (default: protocols; the long "
+                             "curves' profile: protocols_long), its outputs named after it")
+    args = parser.parse_args(argv)
+    run_stage_work(lambda: run(args.params, args.overrides, name=args.section))

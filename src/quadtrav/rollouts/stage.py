@@ -20,7 +20,6 @@ or removed.
 from __future__ import annotations
 
 import json
-import os
 import signal
 import sys
 import time
@@ -39,7 +38,7 @@ from quadtrav.figures import save_png
 from quadtrav.fingerprint import code_sha256, file_sha256, fingerprint
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.npz import load_npz
-from quadtrav.parallel import Interrupted, run_jobs, scheduler_address
+from quadtrav.parallel import Interrupted, available_cores, run_jobs, scheduler_address
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.figure import end_reasons_figure, trajectories_figure
@@ -52,13 +51,6 @@ SUMMARY_FILE = Path("reports/rollouts.json")
 FIGURE_DIR = Path("reports/rollouts")
 FIGURE_SET = "test"
 """The set whose terrains get a trajectory figure (every family is in it)."""
-
-
-def available_cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
 
 
 STAGE_MODULE = "quadtrav.rollouts.__main__"

@@ -19,10 +19,10 @@ Writes, under ``data/study/<lever>/<setup>/`` (kept while the stage runs, so an 
 study resumes): each seed's checkpoint, metrics, curves, test figures and, last, its
 ``.config.json`` (what it was trained from: the recipe, the sha256 of the labels, poses and
 heights the patches were cut from, the hash of the code); a seed whose ``.config.json``
-matches is not trained again. Then ``reports/study.json`` (DVC metrics: per lever and
+matches is not trained again. Then ``reports/study/study.json`` (DVC metrics: per lever and
 architecture, the validation and test figures over seeds, the gain and verdict), a figure
-per lever (``reports/study/<lever>.png``: its seeds beside the reference's, and the mean
-validation curves) and ``reports/study/study.png`` (every lever's validation gain).
+per lever (``reports/study/figures/<lever>.png``: its seeds beside the reference's, and the mean
+validation curves) and ``reports/study/figures/study.png`` (every lever's validation gain).
 
 Each seed is one MLflow run ``study-<lever>-<setup>-s<seed>`` tagged ``study``, ``lever``,
 ``setup``; its test figures are logged to it as ``test_*``.
@@ -54,8 +54,8 @@ STAGE_MODULE = "quadtrav.study.__main__"
 DATA_DIR = Path("data/datasets")
 TERRAIN_DIR = Path("data/terrains")
 OUT_DIR = Path("data/study")
-REPORT_FILE = Path("reports/study.json")
-FIGURE_DIR = Path("reports/study")
+REPORT_FILE = Path("reports/study/study.json")
+FIGURE_DIR = Path("reports/study/figures")
 TEST_KEYS = ("accuracy", "auc", "fpr", "balanced_accuracy")
 
 
