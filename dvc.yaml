@@ -180,6 +180,7 @@ stages:
       - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
       - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/scores.py
       - src/quadtrav/evaluate/stage.py
       - src/quadtrav/experiment/__init__.py
       - src/quadtrav/experiment/__main__.py
@@ -210,49 +211,58 @@ stages:
       - reports/experiment_curves.csv:
           cache: false
   ablation:
-    # one stage per cell of ablation.cells: architecture x data (2 x 2) and the optimizer
-    # swapped, every seed of ablation.seeds, all under the grid's common budget
-    foreach: ${ablation.cells}
-    do:
-      cmd: python -m quadtrav.ablation --cell ${key}
-      deps:
-        - data/datasets
-        - src/quadtrav/__init__.py
-        - src/quadtrav/atomic.py
-        - src/quadtrav/config.py
-        - src/quadtrav/errors.py
-        - src/quadtrav/fingerprint.py
-        - src/quadtrav/npz.py
-        - src/quadtrav/parallel.py
-        - src/quadtrav/paths.py
-        - src/quadtrav/tracking.py
-        - src/quadtrav/ablation
-        - src/quadtrav/dataset/__init__.py
-        - src/quadtrav/dataset/records.py
-        - src/quadtrav/train/__init__.py
-        - src/quadtrav/train/callbacks.py
-        - src/quadtrav/train/checkpoint.py
-        - src/quadtrav/train/config.py
-        - src/quadtrav/train/data.py
-        - src/quadtrav/train/model.py
-        - src/quadtrav/train/module.py
-        - src/quadtrav/train/patches.py
-        - src/quadtrav/train/stage.py
-      params:
-        - ablation.seeds
-        - ablation.max_samples
-        - ablation.epoch_samples
-        - ablation.patience
-        - ablation.cells.${key}
-        - models.${item.model}
-        - optimizers.${item.optimizer}
-        - train
-      outs:
-        - data/ablation/${key}:
-            persist: true   # seeds already trained are kept: an interrupted cell resumes
-      metrics:
-        - reports/ablation/${key}.json:
-            cache: false
+    # every cell of ablation.cells (architecture x data, 2 x 2, and the optimizer swapped),
+    # every seed of ablation.seeds, all under the grid's common budget, side by side
+    cmd: python -m quadtrav.ablation
+    deps:
+      - data/datasets
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/parallel.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/ablation
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/evaluate/__init__.py
+      - src/quadtrav/evaluate/classifiers.py
+      - src/quadtrav/evaluate/config.py
+      - src/quadtrav/evaluate/figures.py
+      - src/quadtrav/evaluate/geometric.py
+      - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/scores.py
+      - src/quadtrav/evaluate/stage.py
+      - src/quadtrav/train/__init__.py
+      - src/quadtrav/train/callbacks.py
+      - src/quadtrav/train/checkpoint.py
+      - src/quadtrav/train/config.py
+      - src/quadtrav/train/data.py
+      - src/quadtrav/train/model.py
+      - src/quadtrav/train/module.py
+      - src/quadtrav/train/patches.py
+      - src/quadtrav/train/stage.py
+    params:
+      - ablation.seeds
+      - ablation.max_samples
+      - ablation.epoch_samples
+      - ablation.patience
+      - ablation.cells
+      - models
+      - optimizers
+      - train
+      - evaluate.test_set   # each seed scored on it where it trained, kept for compare
+    outs:
+      - data/ablation:
+          persist: true   # seeds already trained are kept: an interrupted stage resumes
+    metrics:
+      - reports/ablation:
+          cache: false
   protocols:
     # the paper's two setups under four evaluation protocols (held-out terrains, held-out
     # trajectories, a random patch split, the patch split with test as validation), every
@@ -283,6 +293,7 @@ stages:
       - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
       - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/scores.py
       - src/quadtrav/evaluate/stage.py
       - src/quadtrav/protocols
       - src/quadtrav/train/__init__.py
@@ -605,6 +616,7 @@ stages:
       - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
       - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/scores.py
       - src/quadtrav/evaluate/stage.py
       - src/quadtrav/protocols/__init__.py
       - src/quadtrav/protocols/report.py

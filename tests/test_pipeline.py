@@ -65,7 +65,7 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     (repo_copy / "params.yaml").write_text(tiny_pipeline_params(repo_copy))
     first = dvc("repro")
     stages = ("terrain", "rollouts", "dataset", "train@baseline", "train@improved", "experiment",
-              "ablation@baseline-tiny", "ablation@improved-tiny", "evaluate", "calibrate", "maps",
+              "ablation", "evaluate", "calibrate", "maps",
               "protocols", "ceiling", "arrival", "compare", "navigate", "summary", "scaling")
     for stage in stages:
         assert f"Running stage '{stage}'" in first, stage
@@ -122,11 +122,14 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     second = dvc("repro")
     # the experiment follows the ablation grid too: it reuses a cell's seed trained from its
     # own config (quadtrav.experiment.run.ablation_seed_for)
-    for stage in ("train@improved", "ablation@improved-tiny", "evaluate", "maps", "compare",
+    for stage in ("train@improved", "ablation", "evaluate", "maps", "compare",
                   "navigate", "experiment", "protocols", "ceiling", "arrival", "summary"):
         assert f"Running stage '{stage}'" in second, stage
-    for stage in ("terrain", "rollouts", "dataset", "train@baseline", "ablation@baseline-tiny"):
+    for stage in ("terrain", "rollouts", "dataset", "train@baseline"):
         assert f"Running stage '{stage}'" not in second, stage
+    # the ablation stage retrains the changed model's cell only
+    assert all(f"ablation baseline-tiny: seed {s} done before, kept" in second for s in (0, 1))
+    assert "ablation improved-tiny: seed 0 done before" not in second
     as_conf_profile(repo_copy)
     subprocess.run(["git", "add", "-A"], cwd=repo_copy, check=True)
     subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@example.com", "commit",

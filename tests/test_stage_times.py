@@ -32,7 +32,7 @@ def runs(isolated_mlflow):
     logged("train", now - 2100, 30, model="baseline")
     logged("train", now - 2050, 300, model="improved")
     logged("train", now - 1700, 120, ablation="1", cell="improved-train60-adam")
-    logged("train", now - 1580, 25, ablation="1", cell="baseline-train12-adadelta")
+    logged("train", now - 1690, 25, ablation="1", cell="baseline-train12-adadelta")  # beside
     logged("train", now - 1550, 5, experiment="1", model="improved")
     logged("maps", now - 1500, 600)
     return finished_runs("stage-times")
@@ -41,7 +41,7 @@ def runs(isolated_mlflow):
 def test_runs_map_to_their_dvc_stages():
     assert dvc_stage({"stage": "rollouts"}) == "rollouts"
     assert dvc_stage({"stage": "train", "model": "improved"}) == "train@improved"
-    assert dvc_stage({"stage": "train", "ablation": "1", "cell": "c"}) == "ablation@c"
+    assert dvc_stage({"stage": "train", "ablation": "1", "cell": "c"}) == "ablation"
     assert dvc_stage({"stage": "train", "experiment": "1"}) == "experiment"
     assert dvc_stage({"stage": "train", "protocol_split": "patches"}) == "protocols"
     assert dvc_stage({"stage": "train", "study": "1", "model": "improved"}) == "study"
@@ -51,8 +51,7 @@ def test_runs_map_to_their_dvc_stages():
 def test_the_latest_repro_from_its_terrain_run(runs):
     rows = stage_times(runs)
     assert [row.stage for row in rows] == [
-        "terrain", "rollouts", "train@baseline", "train@improved",
-        "ablation@improved-train60-adam", "ablation@baseline-train12-adadelta", "experiment",
+        "terrain", "rollouts", "train@baseline", "train@improved", "ablation", "experiment",
         "maps"]
     assert rows[1].busy_ms == 850_000 and rows[1].runs == 1  # not the earlier repro's 900 s
     assert rows[3].span_s == pytest.approx(300)
@@ -60,11 +59,21 @@ def test_the_latest_repro_from_its_terrain_run(runs):
 
 def test_table_sums_the_grid_and_the_whole_run(runs):
     text = table(stage_times(runs))
-    assert "| ablation@* (2 cells) | 2 | 2.4 min |" in text  # 120 s + 25 s
+    assert "| ablation | 2 | 2.0 min |" in text  # side by side: the 25 s lie inside the 120
     assert "| rollouts | 1 | 14.2 min |" in text
-    busy = (8 + 850 + 30 + 300 + 120 + 25 + 5 + 600) / 60
+    busy = (8 + 850 + 30 + 300 + 120 + 5 + 600) / 60
     assert f"| all | 8 | {busy:.1f} min in stages, 35.0 min first start to last end |" in text
-    assert "ablation@improved-train60-adam" in table(stage_times(runs), grouped=False)
+
+
+def test_an_older_record_of_one_stage_per_cell_is_one_row():
+    from quadtrav.stage_times import StageTime
+
+    rows = [StageTime("ablation@a", 3, 0, 60_000, 60_000),
+            StageTime("ablation@b", 3, 60_000, 150_000, 90_000),
+            StageTime("compare", 1, 150_000, 160_000, 10_000)]
+    text = table(rows)
+    assert "| ablation@* (2 cells) | 6 | 2.5 min |" in text and "| compare | 1 | 10 s |" in text
+    assert "| ablation@a | 3 | 60 s |" in table(rows, grouped=False)
 
 
 def test_since_takes_every_run_from_then(runs):

@@ -30,9 +30,11 @@ rollouts:
   workers: 0                  # one process per core; trajectories do not depend on it
 
 train:
-  max_samples: 44000          # 2 epochs of the CI train60 (~22k patches), 8 of train12 (~5.7k):
+  max_samples: 44000          # 2 passes of the CI train60 (~22k patches), 8 of train12 (~5.7k):
                               # the same updates for both, as in the default. The improved
                               # CNN peaked at epoch 1 of 4 with 80k, so more only costs time
+  epoch_samples: 5500         # a check every quarter pass of the CI train60, as the default's
+                              # of its train60; patience 3 checks as there
   progress_bar: false         # CI logs: a line per epoch instead of a redrawn bar
 
 evaluate:

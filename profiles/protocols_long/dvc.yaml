@@ -33,6 +33,7 @@ stages:
       - src/quadtrav/evaluate/figures.py
       - src/quadtrav/evaluate/geometric.py
       - src/quadtrav/evaluate/metrics.py
+      - src/quadtrav/evaluate/scores.py
       - src/quadtrav/evaluate/stage.py
       - src/quadtrav/protocols
       - src/quadtrav/train/__init__.py

@@ -4,7 +4,7 @@ Every stage's MLflow run spans the stage's work (:func:`quadtrav.tracking.start_
 the time the stage began), so a run's duration is its stage's wall time. This module groups
 the finished runs of one ``dvc repro`` by DVC stage and totals them:
 
-- a run tagged ``stage=train`` is ``ablation@<cell>`` when tagged ``ablation``, the
+- a run tagged ``stage=train`` is the ``ablation`` stage when tagged ``ablation``, the
   ``protocols`` stage when tagged ``protocol_split``, the ``study`` stage when tagged
   ``study``, the ``experiment`` stage when tagged ``experiment``, else ``train@<model>``;
 - every other run is the stage its ``stage`` tag names.
@@ -51,7 +51,7 @@ def dvc_stage(tags: dict[str, str]) -> str | None:
     if stage != "train":
         return stage
     if tags.get("ablation"):
-        return f"ablation@{tags.get('cell', '?')}"
+        return "ablation"
     if tags.get("protocol_split"):
         return "protocols"
     if tags.get("study"):

@@ -28,7 +28,7 @@ def cell_runs(uri: str, cell: str) -> list:
 def test_a_cell_trains_each_seed_with_its_optimizer_and_budget(project, monkeypatch,  # noqa: F811
                                                                isolated_mlflow):
     monkeypatch.chdir(project)
-    summary = run(CELL, overrides=GRID)
+    summary = run([CELL], overrides=GRID)[CELL]
     cell_dir = Path("data/ablation") / CELL
     for seed in (0, 1):
         info = read_checkpoint(cell_dir / f"s{seed}" / "best.ckpt")["info"]
@@ -52,14 +52,14 @@ def test_a_cell_resumes_and_retrains_only_what_changed(project, monkeypatch,  # 
                                                        isolated_mlflow):
     monkeypatch.chdir(project)
     cell = "baseline-train12-adadelta"
-    run(cell, overrides=GRID)
+    run([cell], overrides=GRID)
     assert len(cell_runs(isolated_mlflow, cell)) == 2
-    run(cell, overrides=GRID)  # everything done: nothing trained again
+    run([cell], overrides=GRID)  # everything done: nothing trained again
     assert len(cell_runs(isolated_mlflow, cell)) == 2
     (Path("data/ablation") / cell / "s1.config.json").unlink()  # as if interrupted in seed 1
-    run(cell, overrides=GRID)
+    run([cell], overrides=GRID)
     assert len(cell_runs(isolated_mlflow, cell)) == 3
-    run(cell, overrides=[*GRID, "ablation.max_samples=400"])  # a new budget: both again
+    run([cell], overrides=[*GRID, "ablation.max_samples=400"])  # a new budget: both again
     assert len(cell_runs(isolated_mlflow, cell)) == 5
 
 
@@ -74,36 +74,43 @@ def test_new_data_or_code_retrains_and_unrelated_code_does_not(project, monkeypa
     def trained() -> int:
         return len(cell_runs(isolated_mlflow, CELL)) - earlier
 
-    run(CELL, overrides=grid)
+    run([CELL], overrides=grid)
     assert trained() == 1
     with monkeypatch.context() as patch:  # a module the stage does not import
         patch.setattr(fingerprint, "PACKAGE_DIR",
                       edited_package(tmp_path / "unrelated", "navigate/dwa.py"))
-        run(CELL, overrides=grid)
+        run([CELL], overrides=grid)
+    assert trained() == 1
+    with monkeypatch.context() as patch:  # the stage that asks, not the trainer
+        patch.setattr(fingerprint, "PACKAGE_DIR",
+                      edited_package(tmp_path / "asking", "ablation/stage.py"))
+        run([CELL], overrides=grid)
     assert trained() == 1
 
     before = checkpoint.read_bytes()
     data = PatchSet.load("data/datasets/train12.npz")  # the label-flip experiment
     data.label = 1 - data.label
     data.save("data/datasets/train12.npz")
-    run(CELL, overrides=grid)
+    run([CELL], overrides=grid)
     assert trained() == 2
     assert checkpoint.read_bytes() != before
 
     with monkeypatch.context() as patch:  # one line of the training code
         patch.setattr(fingerprint, "PACKAGE_DIR",
                       edited_package(tmp_path / "edited", "train/model.py"))
-        run(CELL, overrides=grid)
+        run([CELL], overrides=grid)
     assert trained() == 3
+    run([CELL], overrides=[*grid, "train.batch_size=32"])  # the trainer's config
+    assert trained() == 4
 
 
 def test_unknown_cells_models_and_optimizers_are_named(project, monkeypatch):  # noqa: F811
     monkeypatch.chdir(project)
     with pytest.raises(QuadtravError, match=r"ablation\.cells: no cell 'nope'"):
-        run("nope", overrides=GRID)
+        run(["nope"], overrides=GRID)
     with pytest.raises(QuadtravError, match=r"ablation\.cells\.baseline-train12-adam\."
                                             r"optimizer: no such optimizer 'rmsprop'"):
-        run(CELL, overrides=[*GRID, f"ablation.cells.{CELL}.optimizer=rmsprop"])
+        run([CELL], overrides=[*GRID, f"ablation.cells.{CELL}.optimizer=rmsprop"])
 
 
 def test_seeds_on_a_dask_cluster_train_as_they_do_here(project, monkeypatch,  # noqa: F811
@@ -113,13 +120,14 @@ def test_seeds_on_a_dask_cluster_train_as_they_do_here(project, monkeypatch,  # 
 
     monkeypatch.chdir(project)
     cell = CELL
-    here = run(cell, overrides=GRID, out_dir=tmp_path / "here", reports_dir=tmp_path / "r1")
+    here = run([cell], overrides=GRID, out_dir=tmp_path / "here",
+               reports_dir=tmp_path / "r1")[cell]
     earlier = len(cell_runs(isolated_mlflow, cell))  # the session's store is shared
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, \
             dask.config.set({"scheduler-address": cluster.scheduler_address}):
-        there = run(cell, overrides=GRID, out_dir=tmp_path / "there",
-                    reports_dir=tmp_path / "r2")
+        there = run([cell], overrides=GRID, out_dir=tmp_path / "there",
+                    reports_dir=tmp_path / "r2")[cell]
     for seed in ("s0", "s1"):  # the same training: a worker runs one thread, so within float
         assert there["per_seed"][seed]["best_epoch"] == here["per_seed"][seed]["best_epoch"]
         assert there["per_seed"][seed]["best_val_acc"] == pytest.approx(
@@ -128,3 +136,26 @@ def test_seeds_on_a_dask_cluster_train_as_they_do_here(project, monkeypatch,  # 
         assert info["seed"] == int(seed[1:]) and info["train_set"] == "train12"
     # the workers logged to this process's store: two more runs of the cell
     assert len(cell_runs(isolated_mlflow, cell)) == earlier + 2
+
+
+def test_side_by_side_trains_the_same_weights_as_one_at_a_time(project, monkeypatch,  # noqa: F811
+                                                               tmp_path):
+    import torch
+
+    monkeypatch.chdir(project)
+    cells = [CELL, "baseline-train12-adadelta"]
+    alone = run(cells, overrides=[*GRID, "ablation.workers=1"], out_dir=tmp_path / "alone",
+                reports_dir=tmp_path / "r1")
+    together = run(cells, overrides=[*GRID, "ablation.workers=2"],
+                   out_dir=tmp_path / "together", reports_dir=tmp_path / "r2")
+    for cell in cells:
+        assert together[cell]["per_seed"].keys() == alone[cell]["per_seed"].keys()
+        for seed in ("s0", "s1"):
+            a = torch.load(tmp_path / "alone" / cell / seed / "best.ckpt", weights_only=False)
+            b = torch.load(tmp_path / "together" / cell / seed / "best.ckpt",
+                           weights_only=False)
+            assert a["state_dict"].keys() == b["state_dict"].keys()
+            for name, tensor in a["state_dict"].items():
+                assert torch.equal(tensor, b["state_dict"][name]), (cell, seed, name)
+            assert (together[cell]["per_seed"][seed]["best_val_acc"]
+                    == alone[cell]["per_seed"][seed]["best_val_acc"])

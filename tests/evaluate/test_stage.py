@@ -121,7 +121,7 @@ def trained(tmp_path_factory: pytest.TempPathFactory, isolated_mlflow: str) -> P
         for model in ("baseline", "improved"):
             train_stage.run(model)
         for cell in CELLS:
-            ablation_stage.run(cell)
+            ablation_stage.run([cell])
         results = evaluate_stage.run()
     (root / "evaluate_results.json").write_text(json.dumps(results))
     return root
@@ -465,9 +465,49 @@ def test_compare_reuses_its_cache_until_the_key_changes(compared, project, monke
     cache_dir = tmp_path / "cache"  # a copy: the module's cache stays as it was
     shutil.copytree("data/comparison", cache_dir)
     metrics_dir = rescored_metrics(tmp_path / "metrics", threshold=0.6)
-    compare.run(overrides=["evaluate.threshold=0.6"], cache_dir=cache_dir,
-                metrics_dir=metrics_dir, **out)
-    assert len(loads) == len(CELLS) * len(SEEDS)  # a new threshold: all re-evaluated
+    at_06 = compare.run(overrides=["evaluate.threshold=0.6"], cache_dir=cache_dir,
+                        metrics_dir=metrics_dir, **out)
+    # a new threshold: every seed's figures again, from the test scores the ablation kept
+    # beside each checkpoint, so no checkpoint is loaded to score the test set again
+    assert loads == []
+    ablation_dir = tmp_path / "ablation"
+    shutil.copytree("data/ablation", ablation_dir)
+    for kept in ablation_dir.rglob("best.test.npz"):
+        kept.unlink()
+    shutil.rmtree(cache_dir)
+    again = compare.run(overrides=["evaluate.threshold=0.6"], cache_dir=cache_dir,
+                        metrics_dir=metrics_dir, ablation_dir=ablation_dir, **out)
+    assert len(loads) == len(CELLS) * len(SEEDS)  # no kept scores: each scored here
+    assert again["cells"] == at_06["cells"]  # to the digit: the same scores either way
+
+
+def test_each_ablation_seed_keeps_its_test_scores_until_its_inputs_change(compared, project,
+                                                                         tmp_path):
+    from quadtrav.evaluate.scores import scores_file, stored_scores
+
+    test_file = Path("data/datasets/test.npz")
+    test = PatchSet.load(test_file)
+    for cell in CELLS:
+        for seed in SEEDS:
+            checkpoint = Path(f"data/ablation/{cell}/s{seed}/best.ckpt")
+            assert scores_file(checkpoint).is_file()
+            kept = stored_scores(checkpoint, test_file)
+            assert kept is not None and kept.shape == (len(test),)
+            assert np.array_equal(kept, CNNClassifier.from_checkpoint(checkpoint).predict(
+                test.patches))
+    checkpoint = Path(f"data/ablation/{next(iter(CELLS))}/s0/best.ckpt")
+    other = tmp_path / "test.npz"  # another test set: the kept scores are not its
+    flipped = PatchSet.load(test_file)
+    flipped.label = 1 - flipped.label
+    flipped.save(other)
+    assert stored_scores(checkpoint, other) is None
+    copy = tmp_path / "s0" / "best.ckpt"  # another checkpoint's bytes: not its either
+    copy.parent.mkdir()
+    shutil.copy(checkpoint, copy)
+    shutil.copy(scores_file(checkpoint), scores_file(copy))
+    assert stored_scores(copy, test_file) is not None
+    copy.write_bytes(copy.read_bytes() + b"\0")
+    assert stored_scores(copy, test_file) is None
 
 
 def test_compare_names_a_missing_ablation_checkpoint(compared, project, tmp_path):
@@ -480,7 +520,7 @@ def test_compare_names_a_missing_ablation_checkpoint(compared, project, tmp_path
                     figure=tmp_path / "c.png", summary_file=tmp_path / "c.json")
     message = str(caught.value)
     assert str(ablation_dir / cell / "s1" / "best.ckpt") in message
-    assert f"dvc repro ablation@{cell}" in message
+    assert "run `dvc repro ablation`" in message
     assert not (tmp_path / "c.md").exists()
 
 

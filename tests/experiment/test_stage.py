@@ -105,7 +105,7 @@ def test_an_experiment_the_ablation_trained_is_reused_not_trained_again(
 
     monkeypatch.chdir(exp_project)
     matching_cell_params(exp_project)
-    ablation_stage.run("same")
+    ablation_stage.run(["same"])
     seed_dir = exp_project / "data/ablation/same/s0"
 
     def no_training(*args, **kwargs):

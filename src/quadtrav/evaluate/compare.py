@@ -67,14 +67,16 @@ OPTIMIZER_NAMES = {"adadelta": "Adadelta", "adam": "Adam", "sgd": "SGD"}
 
 
 def seed_results(cell: str, seed: int, ablation_dir: Path, cache_dir: Path, test: Any,
-                 test_sha: str, code_sha: str, threshold: float) -> dict[str, Any]:
-    """Test metrics (cached) and training figures of one trained seed of a cell."""
+                 test_file: Path, test_sha: str, code_sha: str, threshold: float
+                 ) -> dict[str, Any]:
+    """Test metrics (cached) and training figures of one trained seed of a cell, from the
+    test scores kept with its checkpoint when they are current, else scored here."""
     seed_dir = ablation_dir / cell
     checkpoint = seed_dir / f"s{seed}" / "best.ckpt"
     train_file = seed_dir / f"s{seed}.json"
     for path in (checkpoint, train_file):
         if not path.is_file():
-            raise QuadtravError(path, f"missing (run `dvc repro ablation@{cell}`)")
+            raise QuadtravError(path, "missing (run `dvc repro ablation`)")
     key = {"checkpoint": file_sha256(checkpoint), "training": file_sha256(train_file),
            "code": code_sha, "test": test_sha, "threshold": threshold}
     cache = cache_dir / f"{cell}-s{seed}.json"
@@ -82,10 +84,12 @@ def seed_results(cell: str, seed: int, ablation_dir: Path, cache_dir: Path, test
         cached = json.loads(cache.read_text())
         if cached.get("key") == key:
             return cached["result"]
-    from quadtrav.evaluate.classifiers import CNNClassifier
+    from quadtrav.evaluate.scores import score, stored_scores
 
-    print(f"compare: {cell} seed {seed} on the test set", flush=True)
-    prob = CNNClassifier.from_checkpoint(checkpoint).predict(test.patches)
+    prob = stored_scores(checkpoint, test_file)  # scored where it was trained, if current
+    if prob is None:
+        print(f"compare: {cell} seed {seed} on the test set", flush=True)
+        prob = score(checkpoint, test)
     metrics = classification_metrics(test.label.astype(np.int64), prob, threshold)
     train = json.loads(train_file.read_text())
     result = {**{k: round(float(metrics[k]), 6) if np.isfinite(metrics[k]) else None
@@ -274,7 +278,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     summary: dict[str, Any] = {}
     for cell in ablation.cells:
         per_seed[cell] = {f"s{seed}": seed_results(cell, seed, ablation_dir, cache_dir, test,
-                                                   test_sha, code_sha, cfg.threshold)
+                                                   test_file, test_sha, code_sha,
+                                                   cfg.threshold)
                           for seed in ablation.seeds}
         summary[cell] = {"seeds": len(ablation.seeds),
                          **summarise(list(per_seed[cell].values()))}

@@ -62,7 +62,7 @@ def ablation_seed_for(training: DictConfig, data_dir: Path, ablation_dir: Path
     """The ablation seed (its cell's name and ``s<seed>`` path stem) that was trained from
     what ``training`` (:func:`~quadtrav.experiment.config.training_config`) trains from:
     the same model section and trainer settings (but :data:`NOT_RESULTS`), training and
-    validation files and ablation code, as its ``s<seed>.config.json`` records; None if
+    validation files and trainer code, as its ``s<seed>.config.json`` records; None if
     no seed was, or its checkpoint or metrics are missing."""
     from quadtrav.ablation.stage import fingerprint
 
