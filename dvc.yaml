@@ -727,7 +727,7 @@ stages:
     deps:
       - reports/metrics/baseline.json
       - reports/metrics/improved.json
-      - reports/protocols.json
+      - reports/protocols_long/protocols.json   # the long curves' kept report (a profile's)
       - reports/ceiling.json
       - reports/arrival.json
       - reports/navigation.json

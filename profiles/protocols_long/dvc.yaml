@@ -54,18 +54,11 @@ stages:
       - evaluate.test_set
       - evaluate.threshold
       - evaluate.paper
+    # The reports (reports/protocols_long/: protocols.json and .png, curves.csv and .png,
+    # leakage.png) are written and committed but not declared here: the default pipeline's
+    # summary stage reads protocols.json as a committed input, and an output declared here
+    # would pull this profile into every `dvc repro`. A rerun here changes the file, so the
+    # next `dvc repro` reruns summary.
     outs:
       - data/protocols_long:
           persist: true   # runs already trained are kept: an interrupted stage resumes
-      - reports/protocols_long/curves.csv:
-          cache: false
-    metrics:
-      - reports/protocols_long/protocols.json:
-          cache: false
-    plots:
-      - reports/protocols_long/protocols.png:
-          cache: false
-      - reports/protocols_long/curves.png:
-          cache: false
-      - reports/protocols_long/leakage.png:
-          cache: false

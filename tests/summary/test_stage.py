@@ -11,8 +11,8 @@ from quadtrav.summary.stage import run, summarise
 
 from ..conftest import ROOT
 
-INPUTS = ("metrics/baseline.json", "metrics/improved.json", "protocols.json", "ceiling.json",
-          "arrival.json", "navigation.json")
+INPUTS = ("metrics/baseline.json", "metrics/improved.json", "protocols_long/protocols.json",
+          "ceiling.json", "arrival.json", "navigation.json")
 
 
 @pytest.fixture
@@ -32,7 +32,8 @@ def test_every_figure_is_the_one_in_its_report(reports, isolated_mlflow):
     summary = run(reports_dir=reports)
     assert json.loads((reports / "summary.json").read_text()) == summary
     assert (reports / "summary.png").stat().st_size > 10_000
-    protocols, ceiling = read(reports, "protocols.json"), read(reports, "ceiling.json")
+    protocols = read(reports, "protocols_long/protocols.json")  # the long curves' kept report
+    ceiling = read(reports, "ceiling.json")
     arrival = read(reports, "arrival.json")["sets"]["test"]["states"]
     for model in ("baseline", "improved"):
         entry, metrics = summary["models"][model], read(reports, f"metrics/{model}.json")
@@ -65,9 +66,9 @@ def test_a_missing_report_is_named(reports):
 
 
 def test_a_report_without_a_figure_names_the_key(reports):
-    protocols = read(reports, "protocols.json")
+    protocols = read(reports, "protocols_long/protocols.json")
     del protocols["setups"]["improved"]["protocols"]["trajectories"]
-    (reports / "protocols.json").write_text(json.dumps(protocols))
+    (reports / "protocols_long/protocols.json").write_text(json.dumps(protocols))
     with pytest.raises(QuadtravError,
                        match=r"protocols\.json: no setups\.improved\.protocols\.trajectories"):
         summarise(reports)

@@ -3,8 +3,10 @@
     python -m quadtrav.summary [--params params.yaml]
 
 Reads ``reports/metrics/<model>.json`` (the headline models on the test set),
-``reports/protocols.json`` (the paper's setups under each evaluation protocol, every run to
-its own plateau by one budget rule, with the memorizer), ``reports/ceiling.json`` (the
+``reports/protocols_long/protocols.json`` (the paper's setups under each evaluation
+protocol, every run to its own plateau by the long curves' budget rule, with the memorizer:
+the kept report of the profile ``profiles/protocols_long/``, which the default pipeline
+reads as committed, never runs), ``reports/ceiling.json`` (the
 approach probe's ceiling of nominal approaches to reachable test poses, and each model's
 paired gap to it), ``reports/arrival.json`` (label noise by arrival state) and
 ``reports/navigation.json`` (closed-loop success per map source), and writes
@@ -30,6 +32,9 @@ REPORTS_DIR = Path("reports")
 MODELS = ("baseline", "improved")
 PROTOCOLS = ("terrains", "trajectories", "patches", "patches_test_as_val")
 """The protocols shown, ours first."""
+PROTOCOLS_REPORT = Path("protocols_long/protocols.json")
+"""The protocols' verdict: the long curves' kept report (its runs to their plateaus under a
+patience of two passes), not the pipeline's short-budget ``protocols.json``."""
 
 
 def _read(path: Path) -> dict[str, Any]:
@@ -54,7 +59,7 @@ def _need(report: dict[str, Any], path: Path, *keys: str) -> Any:
 
 def summarise(reports_dir: Path = REPORTS_DIR) -> dict[str, Any]:
     """The headline figures, each copied from its report (fractions, not percentages)."""
-    protocols_file = reports_dir / "protocols.json"
+    protocols_file = reports_dir / PROTOCOLS_REPORT
     ceiling_file = reports_dir / "ceiling.json"
     arrival_file = reports_dir / "arrival.json"
     navigation_file = reports_dir / "navigation.json"
