@@ -149,6 +149,37 @@ def stage_times(reports: Reports) -> str:
             f"(`quadtrav stage-times`):\n\n{table(rows)}")
 
 
+def stage_times_compared(reports: Reports) -> str:
+    """Each stage's wall time before and after (``reports/stage_times_before.json`` and
+    ``reports/stage_times.json``, each a ``quadtrav stage-times --json`` record), side by
+    side, the ablation's former one-stage-per-cell rows as one."""
+    from quadtrav.stage_times import from_json, span_s
+
+    def by_stage(saved: dict[str, Any]) -> tuple[dict[str, float], float]:
+        rows = from_json(saved)
+        seconds: dict[str, float] = {}
+        for row in rows:
+            name = row.stage.partition("@")[0] if row.stage.startswith("ablation@") \
+                else row.stage
+            seconds[name] = seconds.get(name, 0.0) + row.busy_ms / 1000
+        return seconds, span_s(rows)
+
+    before_record = reports.json("stage_times_before.json")
+    after_record = reports.json("stage_times.json")
+    (before, before_span), (after, after_span) = by_stage(before_record), by_stage(after_record)
+    names = list(after) + [name for name in before if name not in after]
+
+    def cell(table: dict[str, float], name: str) -> str:
+        return _minutes(table[name]) if name in table else "not run"
+
+    lines = [f"| stage | before ({before_record['commit'][:7]}) | "
+             f"after ({after_record['commit'][:7]}) |", "|---|---|---|"]
+    lines += [f"| {name} | {cell(before, name)} | {cell(after, name)} |" for name in names]
+    lines.append(f"| first start to last end | {_minutes(before_span)} | "
+                 f"{_minutes(after_span)} |")
+    return "\n".join(lines)
+
+
 def repro_time(reports: Reports) -> str:
     """`dvc repro`'s wall time in one sentence (``reports/stage_times.json``)."""
     from quadtrav.stage_times import from_json, span_s
@@ -164,6 +195,36 @@ def repro_time(reports: Reports) -> str:
              "in the measurement)." if untimed else "")
     return (f"`make repro` took **{_minutes(span)}** at {saved['commit'][:7]} ({day}{note}), "
             f"{_minutes(probe)} of it the label-ceiling probe.{later}")
+
+
+def profiles(reports: Reports) -> str:
+    """The kept profiles (no stage of the default ``dvc repro``): for each, the command
+    that reproduces it, where its committed outputs are, and its measured cost, read from
+    its own reports (training seconds summed over its runs, or its stages' wall time)."""
+    long = reports.json("protocols_long/protocols.json")
+    study = reports.json("study/study.json")
+    study_s = sum(entry["val"]["wall_s"]["mean"] * len(study["seeds"])
+                  for lever in study["levers"].values() for entry in lever["setups"].values())
+    study_runs = sum(len(lever["setups"]) for lever in study["levers"].values()) \
+        * len(study["seeds"])
+    from quadtrav.stage_times import from_json, span_s
+
+    scaling = reports.json("scaling_profile/stage_times.json")
+    runs = sum(len(s["training_wall_s"]) for s in long["setups"].values()) * len(long["seeds"])
+    lines = ["| profile | command | committed outputs | measured cost on 2 cores |",
+             "|---|---|---|---|",
+             f"| the long protocol curves (the first table above) | `dvc repro "
+             f"profiles/protocols_long/dvc.yaml` | `reports/protocols_long/` | "
+             f"{runs} trainings, {_minutes(long['training_wall_s'])} of training, two at "
+             "a time |",
+             f"| the classifier study | `dvc repro profiles/study/dvc.yaml` | "
+             f"`reports/study/` | {study_runs} trainings, "
+             f"{_minutes(study_s)} of training |",
+             "| the scaling curve, 12 to 240 maps | `quadtrav params +profile=scaling && "
+             "dvc repro scaling`, in a second worktree | `reports/scaling_profile/` | "
+             f"{_minutes(span_s(from_json(scaling)))} of stages at "
+             f"{scaling['commit'][:7]} |"]
+    return "\n".join(lines)
 
 
 def untimed_stages(reports: Reports, rows: list[Any]) -> list[str]:
@@ -189,6 +250,30 @@ def paper_table(reports: Reports) -> str:
 def protocols(reports: Reports) -> str:
     """The evaluation protocols (``reports/comparison.md``)."""
     return reports.section("comparison.md", "Evaluation protocols: where a 96% can come from")
+
+
+def protocols_long(reports: Reports) -> str:
+    """The long protocol curves, a kept profile (``reports/protocols_long/``: its
+    ``protocols.json``, figures and curves): how it was run and what it cost, the protocol
+    table, the verdict, every run at its pick, and the curves and leakage figures."""
+    from quadtrav.protocols.report import protocols_markdown, seeds_markdown, verdict
+
+    result = reports.json("protocols_long/protocols.json")
+    budget = result["budget"]
+    hours = result["training_wall_s"] / 3600
+    seeds = ", ".join(map(str, result["seeds"]))
+    return "\n".join([
+        "The long curves' profile (`dvc repro profiles/protocols_long/dvc.yaml`, "
+        "conf/protocols/long.yaml, `reports/protocols_long/`): every run checks its own "
+        f"validation data every 1/{budget['checks_per_pass']} pass over its own training "
+        f"part and stops once that has not improved for {budget['patience_passes']:g} "
+        f"passes (at most {budget['max_passes']:g}), seed {seeds}; "
+        f"{hours:.1f} hours of training on 2 cores, two runs at a time.", "",
+        "![protocols](reports/protocols_long/protocols.png)", "",
+        protocols_markdown(result), "", verdict(result), "",
+        "![accuracy against passes](reports/protocols_long/curves.png)", "",
+        "Every run, at the check its protocol picked:", "", seeds_markdown(result), "",
+        "![nearest training patch](reports/protocols_long/leakage.png)"])
 
 
 def ceiling(reports: Reports) -> str:
@@ -480,7 +565,9 @@ def architecture_gap(report: dict[str, Any]) -> str:
 
 BLOCKS: dict[str, Callable[[Reports], str]] = {
     "glance": glance, "stage-times": stage_times, "repro-time": repro_time,
-    "paper-table": paper_table, "protocols": protocols, "ceiling": ceiling,
+    "stage-times-compared": stage_times_compared, "profiles": profiles,
+    "paper-table": paper_table, "protocols": protocols, "protocols-long": protocols_long,
+    "ceiling": ceiling,
     "arrival": arrival,
     "ablation": ablation, "navigation": navigation, "training": training,
     "map-benchmark": map_benchmark, "dataset": dataset, "envelope": envelope,
