@@ -93,7 +93,8 @@ def glance(reports: Reports) -> str:
             f"{protocols['patches']['passes']:.1f} |")
     ceiling = summary["label_ceiling"]
     runs = f"the mean of {seeds} seeds, each" if seeds > 1 else "one seed's run,"
-    lines += ["", f"Every protocol's figure is {runs} trained to its own validation plateau "
+    lines += ["", "The protocols are the long curves' [kept profile](#kept-profiles): "
+                  f"every figure is {runs} trained to its own validation plateau "
                   "(a check every "
                   f"1/{budget['checks_per_pass']} pass, stopped after "
                   f"{budget['patience_passes']:g} passes without a better one, at most "
