@@ -69,36 +69,49 @@ def test_maps_follow_their_heightmap_and_their_code(project, monkeypatch, tmp_pa
 
 def test_compare_scores_again_what_changed_and_nothing_else(project, monkeypatch,  # noqa: F811
                                                             tmp_path, package_edit):
+    """Two keys: a seed's metrics are recomputed when its checkpoint, training record, test
+    set or compare's code change; its checkpoint is scored again only when the test scores
+    the ablation kept beside it were made from other bytes or other scoring code."""
     ablation_dir, cache_dir = tmp_path / "ablation", tmp_path / "cache"
     shutil.copytree("data/ablation", ablation_dir)
     out = {"report": tmp_path / "c.md", "figure": tmp_path / "c.png",
            "summary_file": tmp_path / "c.json", "ablation_dir": ablation_dir,
            "cache_dir": cache_dir}
     loads: list[str] = []
+    computed: list[float] = []
     original = CNNClassifier.from_checkpoint.__func__
+    original_metrics = compare.classification_metrics
 
     def counted(cls, path, *args, **kwargs):
         loads.append(str(path))
         return original(cls, path, *args, **kwargs)
 
-    monkeypatch.setattr(CNNClassifier, "from_checkpoint", classmethod(counted))
+    def counted_metrics(label, prob, threshold):
+        computed.append(threshold)
+        return original_metrics(label, prob, threshold)
 
-    def run() -> int:
+    monkeypatch.setattr(CNNClassifier, "from_checkpoint", classmethod(counted))
+    monkeypatch.setattr(compare, "classification_metrics", counted_metrics)
+
+    def run() -> tuple[int, int]:
+        """(checkpoints scored, seeds whose metrics were computed)"""
         loads.clear()
+        computed.clear()
         compare.run(**out)
-        return len(loads)
+        return len(loads), len(computed)
 
     n_checkpoints = len(CELLS) * len(SEEDS)
-    assert run() == n_checkpoints
+    assert run() == (0, n_checkpoints)  # the ablation's kept scores serve
     package_edit(UNRELATED)
-    assert run() == 0
+    assert run() == (0, 0)
     package_edit("train/model.py")  # how a checkpoint becomes P(traversable)
-    assert run() == n_checkpoints
+    assert run() == (n_checkpoints, n_checkpoints)
+    assert run() == (0, 0)
 
     cell = next(iter(CELLS))  # one seed's training record, one byte more
     record = ablation_dir / cell / f"s{SEEDS[0]}.json"
     record.write_text(json.dumps(json.loads(record.read_text()), indent=1) + " ")
-    assert run() == 1
+    assert run() == (1, 1)  # its kept scores are still from the unedited code
 
 
 def test_heightmap_rollouts_follow_the_heightmap_and_the_code(heightmap_project,  # noqa: F811
