@@ -5,6 +5,7 @@ geometric baseline)."""
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ import pytest
 import torch
 import yaml
 from omegaconf import OmegaConf
+from tqdm import TqdmWarning
 from typer.testing import CliRunner
 
 from quadtrav.atomic import write_json
@@ -127,6 +129,28 @@ def test_undersampling_leaves_the_evaluated_heightmap_as_it_is(project, monkeypa
     np.testing.assert_array_equal(patches.label, natural.label)  # every sample, as it was
     assert patches.meta["balance"] == "none" and patches.traversable_share != 0.5
     assert json.loads((folder / "metrics.json").read_text())["samples"] == len(natural)
+
+
+def test_a_walk_past_its_simulated_time_budget_finishes_with_its_bar(project, monkeypatch):
+    """The rollouts bar counts simulated seconds against a budget that the last trials can
+    pass (three 4 s trials are started for a 10 s budget): the bar grows with the work, the
+    walk is kept and the run ends cleanly, with progress shown. Every update redraws the bar
+    (``TQDM_MININTERVAL=0``) and any warning of tqdm's is an error, so an overshoot fails
+    here on every run, not on a slow machine only."""
+    monkeypatch.chdir(project)
+    monkeypatch.setenv("TQDM_MININTERVAL", "0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TqdmWarning)
+        result = invoke(project, *FAST[:-1], "--set", "rollouts.trials_per_map=2",
+                        "--set", "rollouts.simulated_s_per_map=10.0")
+    assert result.exit_code == 0, result.output
+    walked = TerrainRollouts.load(project / "out" / "box" / "rollouts.npz")
+    bars = [line for line in result.stderr.replace("\r", "\n").splitlines()
+            if line.startswith("rollouts box:")]
+    final = bars[-1].split("|")[-1].split("sim-s")[0].strip()
+    n, total = (float(x) for x in final.split("/"))
+    assert n == total > 10.0  # the work passed the estimate; the bar says how far
+    assert walked.n_trials >= 2
 
 
 def test_a_file_that_is_no_heightmap_is_one_error_line(project):

@@ -78,6 +78,7 @@ from quadtrav.evaluate.config import EvaluateConfig, evaluate_config
 from quadtrav.evaluate.metrics import bootstrap_intervals, confusion
 from quadtrav.evaluate.stage import EVAL_DIR, HEADLINE, MODELS_DIR, _round, evaluate
 from quadtrav.heightmap import Heightmap
+from quadtrav.progress import GrowingBar
 from quadtrav.robot import RobotConfig
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.records import TerrainRollouts
@@ -252,15 +253,16 @@ def rollouts_of(terrain: Terrain, setup: Setup, out_file: Path,
     cfg = setup.rollouts
     budget = min(max(cfg.simulated_s_per_map, cfg.trials_per_map * cfg.duration_s),
                  cfg.max_trials_per_map * cfg.duration_s)
-    with tqdm(total=round(budget, 1), desc=f"rollouts {terrain.name}", disable=not progress,
-              file=sys.stderr, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim-s "
-                                          "[{elapsed}<{remaining}]") as bar:
+    with GrowingBar(total=round(budget, 1), desc=f"rollouts {terrain.name}",
+                    disable=not progress, file=sys.stderr,
+                    bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim-s [{elapsed}<{remaining}]"
+                    ) as bar:
         try:
             rollouts = walk_terrain(terrain.heightmap, setup.robot, cfg, terrain.seed,
                                     progress=lambda seconds: bar.update(round(seconds, 3)))
         except ValueError as exc:  # map too small for the margins, bad record rate
             raise QuadtravError(terrain.file, str(exc)) from exc
-        bar.total = bar.n
+        bar.total = bar.n  # fewer seconds than the budget: the bar ends full
     rollouts.meta.update({"config_hash": digest, "map_seed": terrain.seed,
                           "family": terrain.heightmap.meta.get("family", "imported"),
                           "heightmap_file": str(terrain.file)})
