@@ -94,24 +94,30 @@ def mlflow_server(tmp_path: Path) -> Iterator[Server]:
                                 stdout=log_file, stderr=subprocess.STDOUT,
                                 start_new_session=True)
     try:
-        deadline = time.monotonic() + STARTUP_DEADLINE_S
-        while True:
-            if proc.poll() is not None:
-                pytest.fail(f"mlflow server exited with code {proc.returncode} before "
-                            f"answering /health:\n{log_tail(log)}")
-            try:
-                with urllib.request.urlopen(url + "/health", timeout=2) as response:
-                    if response.status == 200:
-                        break
-            except (OSError, urllib.error.URLError):
-                pass
-            if time.monotonic() > deadline:
-                pytest.fail(f"mlflow server did not answer {url}/health within "
-                            f"{STARTUP_DEADLINE_S} s:\n{log_tail(log)}")
-            time.sleep(0.25)
+        wait_for_health(proc, url, log, "mlflow server")
         yield Server(url, artifacts, log)
     finally:
         stop_group(proc)
+
+
+def wait_for_health(proc: subprocess.Popen, url: str, log: Path, what: str) -> None:
+    """Return once ``url/health`` answers 200; fail the test, with the log's tail, when the
+    process exits first or ``STARTUP_DEADLINE_S`` passes."""
+    deadline = time.monotonic() + STARTUP_DEADLINE_S
+    while True:
+        if proc.poll() is not None:
+            pytest.fail(f"{what} exited with code {proc.returncode} before answering "
+                        f"/health:\n{log_tail(log)}")
+        try:
+            with urllib.request.urlopen(url + "/health", timeout=2) as response:
+                if response.status == 200:
+                    return
+        except (OSError, urllib.error.URLError):
+            pass
+        if time.monotonic() > deadline:
+            pytest.fail(f"{what} did not answer {url}/health within {STARTUP_DEADLINE_S} s:"
+                        f"\n{log_tail(log)}")
+        time.sleep(0.25)
 
 
 def stop_group(proc: subprocess.Popen, grace_s: float = 15.0) -> None:
@@ -243,3 +249,36 @@ def test_train_run_read_back_through_the_rest_api(mlflow_server: Server, train_p
         "experiment_ids": [info["experiment_id"]], "filter": "tags.model = 'improved'",
     })
     assert none.get("runs", []) == []
+
+
+def test_quadtrav_ui_serves_the_store_from_its_own_interpreter_without_the_venv_on_path(
+        tmp_path: Path):
+    """``.venv/bin/quadtrav ui`` run as installed, the environment not activated (no venv on
+    PATH): it starts MLflow from the interpreter it runs on, on this workspace's store, and
+    prints the experiment's runs table (``.../runs``; the bare experiment address opens
+    MLflow's GenAI landing page instead)."""
+    workspace = tmp_path / "workspace"
+    workspace.mkdir()
+    (workspace / "dvc.yaml").write_text("stages: {}\n")  # what makes it a workspace
+    log = tmp_path / "ui.log"
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    env = {key: value for key, value in os.environ.items()
+           if not key.startswith(("MLFLOW_", "VIRTUAL_ENV"))}
+    env.update(PATH="/usr/bin:/bin", MLFLOW_SERVER_ENABLE_JOB_EXECUTION="false")
+    command = [str(Path(sys.executable).parent / "quadtrav"), "ui", "--port", str(port)]
+    with open(log, "wb") as log_file:
+        proc = subprocess.Popen(command, cwd=workspace, env=env, stdin=subprocess.DEVNULL,
+                                stdout=log_file, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+    try:
+        wait_for_health(proc, url, log, "quadtrav ui")
+        server = Server(url, tmp_path, log)
+        found = server.api("/api/2.0/mlflow/experiments/get-by-name",
+                           {"experiment_name": "quadtrav"})["experiment"]
+        printed = re.search(r"open (http://\S+)", log.read_text()).group(1)
+        assert printed == f"{url}/#/experiments/{found['experiment_id']}/runs"
+        assert (workspace / "mlflow.db").is_file()
+        assert b"<html" in server.request("/").lower()
+    finally:
+        stop_group(proc)

@@ -294,7 +294,7 @@ def ui(
 
     Example: quadtrav ui (what `make ui` runs), then open the address it prints."""
     import os
-    import shutil
+    import sys
 
     import mlflow
     from mlflow.tracking import MlflowClient
@@ -306,17 +306,18 @@ def ui(
     experiment_id = experiment_id_for(experiment)
     MlflowClient().set_experiment_tag(experiment_id, EXPERIMENT_KIND_TAG,
                                       "custom_model_development")
-    command = ["mlflow", "ui", "--backend-store-uri", uri, "--port", str(port)]
+    # MLflow from this interpreter: the environment need not be activated (on PATH)
+    command = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri,
+               "--port", str(port)]
+    # the runs table: the experiment's bare address opens MLflow's GenAI landing page
     typer.echo(f"MLflow UI on {uri}: open http://127.0.0.1:{port}/#/experiments/"
-               f"{experiment_id} (the {experiment} experiment; tick two runs and press "
+               f"{experiment_id}/runs (the {experiment} experiment; tick two runs and press "
                "Compare)")
+    sys.stdout.flush()  # before exec replaces this process
     if dry_run:
         typer.echo(" ".join(command))
         return
-    executable = shutil.which("mlflow")
-    if executable is None:
-        fail(QuadtravError("mlflow", "not on PATH (run `make setup`)"))
-    os.execv(executable, command)
+    os.execv(sys.executable, command)
 
 
 @app.command()
