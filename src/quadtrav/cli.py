@@ -278,6 +278,36 @@ def cluster(
             typer.echo("cluster: ending the jobs")
 
 
+@app.command("export-model")
+def export_model(
+    checkpoint: Annotated[Path, typer.Argument(
+        metavar="CKPT", help="a trained CNN, data/models/<name>/best.ckpt")],
+    out: Annotated[Path, typer.Option(help="the ONNX file to write (.onnx)")],
+    calibration: Annotated[Path | None, typer.Option(
+        help="the calibrate stage's file; its map for this model goes into the metadata "
+             "[default: data/calibration/calibration.json when it exists]")] = None,
+) -> None:
+    """The CNN as ONNX: input 'heights' (N, P, P) metres, output 'p_traversable' (N,), the
+    patch geometry, heading convention, training set and calibration as metadata; checked
+    against the package on onnxruntime before it is written.
+
+    Example: quadtrav export-model data/models/improved/best.ckpt --out improved.onnx"""
+    from quadtrav.evaluate.calibration import CALIBRATION_FILE
+    from quadtrav.export.model import export_onnx
+
+    if calibration is None and CALIBRATION_FILE.is_file():
+        calibration = CALIBRATION_FILE
+    try:
+        exported = export_onnx(checkpoint, out, calibration)
+    except QuadtravError as error:
+        fail(error)
+    meta = exported.metadata
+    typer.echo(f"wrote {out}: {meta['model']} (trained on {meta['train_set']}), input "
+               f"'heights' (N, {meta['patch_size']}, {meta['patch_size']}), "
+               f"{'calibrated' if exported.calibrated else 'no calibration'}; onnxruntime "
+               f"matches the package within {exported.parity_max_abs_diff:.2g}")
+
+
 EXPERIMENT_KIND_TAG = "mlflow.experimentKind"
 """The MLflow UI's experiment type: "custom_model_development" opens an experiment on its
 runs table (training curves, Compare), not on the GenAI views."""

@@ -1,0 +1,1 @@
+"""What quadtrav writes for other stacks: the CNN as ONNX (:mod:`quadtrav.export.model`)."""

@@ -1,0 +1,116 @@
+"""The CNN as ONNX: onnxruntime gives the package's probabilities, the file says how to cut
+its patches, and bad input is one line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import onnx
+import pytest
+import torch
+
+from quadtrav.atomic import write_json
+from quadtrav.config import compose
+from quadtrav.evaluate.calibration import fit
+from quadtrav.evaluate.classifiers import CNNClassifier
+from quadtrav.export.model import (
+    INPUT,
+    METADATA_KEYS,
+    OUTPUT,
+    PARITY_TOLERANCE,
+    export_onnx,
+    onnx_probabilities,
+    parity_patches,
+    read_metadata,
+)
+from quadtrav.train.checkpoint import save_checkpoint
+from quadtrav.train.config import model_config
+from quadtrav.train.model import build_cnn
+from tests.conftest import assert_one_line_error, run_module
+
+PATCH = {"size": 32, "side_m": 1.6, "ahead_m": 0.3, "heights": "base"}
+
+
+def checkpoint(folder: Path, model: str = "improved") -> Path:
+    """A checkpoint of the configured architecture with seeded weights and batchnorm
+    statistics far from their defaults (so eval mode matters to the parity)."""
+    arch = model_config(compose(), model).architecture()
+    torch.manual_seed(3)
+    net = build_cnn(arch)
+    for module in net.modules():
+        if isinstance(module, torch.nn.BatchNorm2d):
+            module.running_mean.uniform_(-0.5, 0.5)
+            module.running_var.uniform_(0.5, 2.0)
+    return save_checkpoint(folder / model / "best.ckpt", net, net.state_dict(),
+                           {"model": model, "optimizer": "adam", "seed": 0,
+                            "train_set": "train60", "val_set": "val", "epoch": 3,
+                            "val_acc": 0.84, "patch": PATCH})
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory: pytest.TempPathFactory):
+    root = tmp_path_factory.mktemp("export")
+    ckpt = checkpoint(root)
+    score = np.linspace(0, 1, 200)
+    label = (np.random.default_rng(0).random(200) < score).astype(np.int64)
+    calibration = root / "calibration.json"
+    write_json(calibration, {"classifiers": {"improved": fit(score, label).to_dict()}})
+    return ckpt, export_onnx(ckpt, root / "improved.onnx", calibration), calibration
+
+
+def test_onnxruntime_gives_the_packages_probabilities_at_any_batch_size(exported):
+    ckpt, result, _ = exported
+    package = CNNClassifier.from_checkpoint(ckpt)
+    patches = parity_patches(32, n=97, seed=11)  # not the patches the export checked on
+    for batch in (patches[:1], patches):
+        np.testing.assert_allclose(onnx_probabilities(result.path, batch),
+                                   package.predict(batch), atol=PARITY_TOLERANCE, rtol=0)
+    assert result.parity_max_abs_diff <= PARITY_TOLERANCE
+
+
+def test_the_graph_names_its_input_and_output_and_its_batch_axis_is_free(exported):
+    model = onnx.load(str(exported[1].path))
+    onnx.checker.check_model(model)
+    (inp,), (out,) = model.graph.input, model.graph.output
+    assert (inp.name, out.name) == (INPUT, OUTPUT)
+    dims = inp.type.tensor_type.shape.dim
+    assert not dims[0].HasField("dim_value") and [d.dim_value for d in dims[1:]] == [32, 32]
+    assert not list(exported[1].path.parent.glob("*.data"))  # one self-contained file
+
+
+def test_the_metadata_says_how_to_cut_a_patch_and_how_to_calibrate(exported):
+    ckpt, result, calibration = exported
+    meta = read_metadata(result.path)
+    assert set(METADATA_KEYS) <= meta.keys()
+    assert (meta["patch_size"], meta["patch_side_m"], meta["patch_ahead_m"]) == ("32", "1.6",
+                                                                               "0.3")
+    assert meta["heights"].startswith("base: metres above the ground under the robot")
+    assert (meta["model"], meta["train_set"]) == ("improved", "train60")
+    stored = json.loads(calibration.read_text())["classifiers"]["improved"]
+    breakpoints = json.loads(meta["calibration"])
+    assert breakpoints["scores"] == pytest.approx(stored["scores"])
+    assert float(meta["parity_max_abs_diff"]) == pytest.approx(result.parity_max_abs_diff,
+                                                               rel=0.01)
+
+
+def test_without_a_calibration_for_it_the_export_says_none(tmp_path):
+    ckpt = checkpoint(tmp_path, "baseline")
+    result = export_onnx(ckpt, tmp_path / "baseline.onnx")
+    assert result.metadata["calibration"] == "none" and not result.calibrated
+
+
+def test_a_refused_checkpoint_or_output_is_one_line_and_exit_2(tmp_path):
+    notes = tmp_path / "notes.ckpt"
+    notes.write_text("not a checkpoint")
+    for args, fragments in (
+            ([str(notes), "--out", str(tmp_path / "m.onnx")], ("notes.ckpt", "checkpoint")),
+            ([str(tmp_path / "missing.ckpt"), "--out", str(tmp_path / "m.onnx")],
+             ("missing.ckpt", "no such checkpoint")),
+            ([str(checkpoint(tmp_path, "baseline")), "--out", str(tmp_path / "m.pt")],
+             ("m.pt", ".onnx"))):
+        result = run_module("quadtrav.cli", "export-model", *args, cwd=tmp_path)
+        assert result.returncode == 2
+        assert_one_line_error(result, *fragments)
+    assert not list(tmp_path.glob("*.onnx"))
