@@ -4,6 +4,8 @@ its patches, and bad input is one line."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +32,7 @@ from quadtrav.train.config import model_config
 from quadtrav.train.model import build_cnn
 from tests.conftest import assert_one_line_error, run_module
 
+EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "onnx_patch.py"
 PATCH = {"size": 32, "side_m": 1.6, "ahead_m": 0.3, "heights": "base"}
 
 
@@ -114,3 +117,35 @@ def test_a_refused_checkpoint_or_output_is_one_line_and_exit_2(tmp_path):
         assert result.returncode == 2
         assert_one_line_error(result, *fragments)
     assert not list(tmp_path.glob("*.onnx"))
+
+
+def test_the_docs_example_cuts_and_scores_a_patch_as_the_package_does(exported, tmp_path):
+    """docs/examples/onnx_patch.py (numpy and onnxruntime only) on a rough grid: the
+    package's patch, score and calibration, within the export's tolerance."""
+    from quadtrav.dataset.config import PatchConfig
+    from quadtrav.dataset.patches import extract
+    from quadtrav.evaluate.calibration import Calibration
+    from quadtrav.heightmap import Heightmap
+
+    ckpt, result, calibration = exported
+    rng = np.random.default_rng(5)
+    heights = np.cumsum(rng.normal(0, 0.01, (90, 70)), axis=1)  # 3.5 x 4.5 m at 0.05 m
+    heights[40:, 30:] += 0.15  # and a step
+    heights = heights.astype(np.float32)  # as a Heightmap keeps them
+    np.save(tmp_path / "grid.npy", heights)
+    pose = (1.7, 2.1, 0.6)
+    printed = subprocess.run([sys.executable, str(EXAMPLE), str(result.path),
+                              str(tmp_path / "grid.npy"), "0.05", *map(str, pose)],
+                             capture_output=True, text=True)
+    assert printed.returncode == 0, printed.stderr
+    got = float(printed.stdout.split("=")[1])
+    cut = extract(Heightmap(heights, 0.05), *(np.array([value]) for value in pose),
+                  PatchConfig(**PATCH))
+    raw = CNNClassifier.from_checkpoint(ckpt).predict(cut)
+    table = json.loads(calibration.read_text())["classifiers"]["improved"]
+    assert got == pytest.approx(float(Calibration.from_dict(table).apply(raw)[0]), abs=1e-5)
+
+
+def test_the_docs_page_shows_the_example_as_it_is_tested():
+    page = (EXAMPLE.parents[1] / "your-stack.md").read_text()
+    assert EXAMPLE.read_text().rstrip() in page
