@@ -34,17 +34,19 @@ def params(
 
 @app.command("import-heightmap")
 def import_heightmap(
-    file: Annotated[Path, typer.Argument(help="8/16-bit grayscale PNG, .npy or .npz")],
-    resolution: Annotated[float, typer.Option(help="metres per pixel (sample spacing)")],
+    file: Annotated[Path, typer.Argument(
+        help="8/16-bit grayscale PNG, .npy, .npz, or a GeoTIFF elevation model (.tif)")],
     out: Annotated[Path, typer.Option(help="output heightmap, a .npz file")],
+    resolution: Annotated[float | None, typer.Option(
+        help="metres per pixel (sample spacing); a GeoTIFF gives its own")] = None,
     height_range: Annotated[float | None, typer.Option(
         help="metres from black to white (PNG, required); for arrays, rescale to 0..this")] = None,
     name: Annotated[str | None, typer.Option(help="map name (default: output file stem)")] = None,
 ) -> None:
-    """Turn a grayscale PNG or a numpy array into a quadtrav heightmap.
+    """Turn a grayscale PNG, a numpy array or a GeoTIFF DEM into a quadtrav heightmap.
 
     Example: quadtrav import-heightmap quarry.png --resolution 0.05 --height-range 2 --out
-    data/own/quarry.npz"""
+    data/own/quarry.npz, or quadtrav import-heightmap dem.tif --out data/own/dem.npz"""
     from quadtrav.terrain.importer import import_to
 
     try:
@@ -54,8 +56,12 @@ def import_heightmap(
     ny, nx = heightmap.shape
     width, depth = heightmap.extent
     low, high = float(heightmap.heights.min()), float(heightmap.heights.max())
-    typer.echo(f"wrote {out}: {nx} x {ny} samples, {width:g} x {depth:g} m, "
-               f"heights {low:.3f}..{high:.3f} m")
+    where = heightmap.meta.get("georeference")
+    placed = (f", sample (0, 0) at {where['origin_x']:.2f}, {where['origin_y']:.2f} in "
+              f"EPSG:{where['epsg']}" if where and where.get("epsg") else
+              ", georeferenced" if where else "")
+    typer.echo(f"wrote {out}: {nx} x {ny} samples at {heightmap.resolution:g} m, "
+               f"{width:g} x {depth:g} m, heights {low:.3f}..{high:.3f} m{placed}")
 
 
 @app.command("render-trial")

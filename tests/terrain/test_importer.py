@@ -92,15 +92,18 @@ def write_bad(tmp_path: Path, kind: str) -> tuple[Path, list[str], str]:
         return tmp_path / "gray.png", [], "--height-range"
     if kind == "missing":
         return tmp_path / "absent.npy", [], "no such file"
+    if kind == "no_resolution":  # only a GeoTIFF carries its own
+        np.save(tmp_path / "plain.npy", np.zeros((4, 4)))
+        return tmp_path / "plain.npy", [], "--resolution: required"
     raise AssertionError(kind)
 
 
 @pytest.mark.parametrize("kind", ["nan", "inf", "3d", "resolution", "unreadable", "rgb",
-                                  "png_without_range", "missing"])
+                                  "png_without_range", "missing", "no_resolution"])
 def test_bad_input_one_error_no_output(tmp_path: Path, kind):
     source, extra, problem = write_bad(tmp_path, kind)
     args = [str(source), "--out", str(tmp_path / "out.npz")]
-    if "--resolution" not in extra:
+    if "--resolution" not in extra and kind != "no_resolution":
         args += ["--resolution", "0.05"]
     result = cli(*args, *extra, cwd=tmp_path)
     assert_one_line_error(result, source.name, problem)

@@ -6,6 +6,11 @@
 - ``.npy`` / ``.npz``: heights in metres, rows along +y as in quadtrav heightmaps. With
   ``height_range`` the array is rescaled so its lowest point is 0 m and its highest
   ``height_range``. A ``.npz`` must hold a ``heights`` array or exactly one array.
+- GeoTIFF (``.tif``, ``.tiff``), a digital elevation model: heights in metres, the
+  resolution and the georeference read from the file (:mod:`quadtrav.terrain.geotiff`),
+  so no resolution is given; nodata cells are holes.
+
+Holes (NaN, inf, nodata) are refused with one line naming how many and where the first is.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from PIL import Image, UnidentifiedImageError
 
 from quadtrav.errors import QuadtravError
 from quadtrav.heightmap import SUFFIX, Heightmap, check_heights, check_resolution
+from quadtrav.terrain.geotiff import SUFFIXES, read_geotiff
 
 _FULL_SCALE = {"L": 255, "I;16": 65535, "I;16L": 65535, "I;16B": 65535, "I": 65535}
 
@@ -56,17 +62,31 @@ def read_array(path: Path) -> np.ndarray:
     return np.asarray(loaded)
 
 
-def import_heightmap(source: str | Path, resolution: float, height_range: float | None = None,
-                     name: str | None = None) -> Heightmap:
-    """Read ``source`` and return it as a checked :class:`Heightmap`."""
+def rescaled(heights: np.ndarray, height_range: float) -> np.ndarray:
+    """``heights`` shifted and scaled to run from 0 m to ``height_range``."""
+    span = heights.max() - heights.min()
+    scale = height_range / span if span > 0 else 0.0
+    return (heights - heights.min()) * scale
+
+
+def import_heightmap(source: str | Path, resolution: float | None,
+                     height_range: float | None = None, name: str | None = None) -> Heightmap:
+    """Read ``source`` and return it as a checked :class:`Heightmap`. ``resolution`` (metres
+    per sample) is required for images and arrays; a GeoTIFF carries its own, and one given
+    beside it must agree with it."""
     source = Path(source)
-    check_resolution(resolution, f"{source}: --resolution")
+    suffix = source.suffix.lower()
+    if resolution is not None:
+        check_resolution(resolution, f"{source}: --resolution")
     if height_range is not None and not (np.isfinite(height_range) and height_range > 0):
         raise QuadtravError(f"{source}: --height-range",
                             f"must be a positive number of metres, got {height_range}")
     if not source.is_file():
         raise QuadtravError(source, "no such file")
-    suffix = source.suffix.lower()
+    if resolution is None and suffix in (".png", ".npy", ".npz"):
+        raise QuadtravError(f"{source}: --resolution", "required for a PNG or an array "
+                                                       "(metres per sample)")
+    georeference = None
     if suffix == ".png":
         if height_range is None:
             raise QuadtravError(source, "a PNG needs --height-range (metres from black to white)")
@@ -76,12 +96,25 @@ def import_heightmap(source: str | Path, resolution: float, height_range: float 
         check_heights(heights, source)
         heights = heights.astype(np.float64)
         if height_range is not None:
-            span = heights.max() - heights.min()
-            scale = height_range / span if span > 0 else 0.0
-            heights = (heights - heights.min()) * scale
+            heights = rescaled(heights, height_range)
+    elif suffix in SUFFIXES:
+        heights, cell, georeference = read_geotiff(source)
+        if resolution is not None and not np.isclose(resolution, cell, rtol=1e-9, atol=0):
+            raise QuadtravError(f"{source}: --resolution", f"{resolution:g} m, but the file's "
+                                f"cells are {cell:g} m (leave --resolution out)")
+        resolution = cell
+        holes = np.isnan(heights)
+        if holes.any():
+            row, col = np.argwhere(holes)[0]
+            raise QuadtravError(source, f"{int(holes.sum())} nodata cell(s), the first at "
+                                f"x {georeference['origin_x'] + col * cell:.2f}, y "
+                                f"{georeference['origin_y'] + row * cell:.2f} in its CRS; crop "
+                                "or fill them first (for example gdal_fillnodata.py)")
+        if height_range is not None:
+            heights = rescaled(heights, height_range)
     else:
-        raise QuadtravError(source, f"unsupported file type '{source.suffix}' (use .png, .npy "
-                                    "or .npz)")
+        raise QuadtravError(source, f"unsupported file type '{source.suffix}' (use .png, .npy, "
+                                    ".npz, .tif or .tiff)")
     check_heights(heights, source)
     meta = {
         "name": name or source.stem,
@@ -91,10 +124,12 @@ def import_heightmap(source: str | Path, resolution: float, height_range: float 
         "resolution_m": float(resolution),
         "height_range_m": height_range,
     }
+    if georeference is not None:
+        meta["georeference"] = georeference
     return Heightmap(heights=heights, resolution=resolution, meta=meta)
 
 
-def import_to(source: str | Path, out: str | Path, resolution: float,
+def import_to(source: str | Path, out: str | Path, resolution: float | None,
               height_range: float | None = None, name: str | None = None) -> Heightmap:
     """Import ``source`` and write it to ``out`` (a ``.npz`` path) atomically."""
     out = Path(out)
