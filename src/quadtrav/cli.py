@@ -133,19 +133,28 @@ def traversability_map_command(
         help="config for the patch geometry (dataset.patch) and labels")
                       ] = Path("params.yaml"),
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+    map_format: Annotated[str, typer.Option(
+        "--format", help="npz (this package's), nav2 (PGM + YAML), grid_map (a GridMap "
+                         "message's YAML) or geotiff")] = "npz",
+    per_heading: Annotated[bool, typer.Option(
+        help="nav2, grid_map, geotiff: one layer per heading beside the worst heading's")
+                           ] = False,
 ) -> None:
     """Map a CNN's P(traversable) over a heightmap, at every lattice point and heading.
 
     Example: quadtrav traversability-map data/own/quarry.npz --checkpoint
-    data/models/improved/best.ckpt --out reports/quarry"""
+    data/models/improved/best.ckpt --out reports/quarry --format nav2"""
     import time
 
     from quadtrav.config import load_params, section
     from quadtrav.dataset.config import DatasetConfig
+    from quadtrav.export.maps import FORMATS, write_map
     from quadtrav.figures import save_png
     from quadtrav.heightmap import Heightmap
 
     try:
+        if map_format not in FORMATS:
+            raise QuadtravError("--format", f"{map_format!r} is none of {', '.join(FORMATS)}")
         heightmap = Heightmap.load(heightmap_file)
         from quadtrav.evaluate.classifiers import CNNClassifier, check_geometry
         from quadtrav.maps.compute import traversability_map
@@ -164,14 +173,16 @@ def traversability_map_command(
             raise QuadtravError(heightmap_file, str(exc)) from exc
         seconds = time.perf_counter() - started
         tmap.meta["checkpoint"] = str(checkpoint)
-        npz = tmap.save(out / f"{heightmap_file.stem}.npz")
+        written = write_map(tmap, heightmap, out, heightmap_file.stem, map_format,
+                            per_heading)
         png = save_png(map_figure(heightmap, [tmap], truth), out / f"{heightmap_file.stem}.png")
     except QuadtravError as error:
         fail(error)
     import numpy as np
 
     poses = int(np.isfinite(tmap.prob).sum())
-    typer.echo(f"wrote {npz} and {png}: {classifier.name} at {poses:,} poses ({headings} "
+    files = ", ".join(str(path) for path in written)
+    typer.echo(f"wrote {files} and {png}: {classifier.name} at {poses:,} poses ({headings} "
                f"headings, {tmap.meta['method']} path), {100 * tmap.traversable_share():.1f}% "
                f"of the region traversable in every heading (P >= 0.5), mapped in "
                f"{seconds:.1f} s")
