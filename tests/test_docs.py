@@ -193,3 +193,11 @@ def test_every_command_in_the_readme_is_real():
             result = subprocess.run([str(executable), sub, "--help"], capture_output=True)
             assert result.returncode == 0, f"`{tool} {sub}` is not a command"
     assert len(commands()) >= 10
+
+
+def test_every_quadtrav_command_has_help_with_an_example():
+    for command in app.registered_commands:
+        name = command.name or command.callback.__name__.replace("_", "-")
+        result = CliRunner().invoke(app, [name, "--help"], terminal_width=200)
+        assert result.exit_code == 0, (name, result.output)
+        assert "Example: quadtrav" in " ".join(result.output.split()), name
