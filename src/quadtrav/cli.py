@@ -325,6 +325,40 @@ def export_model(
                f"matches the package within {exported.parity_max_abs_diff:.2g}")
 
 
+@app.command("plan")
+def plan_command(
+    heightmap_file: Annotated[Path, typer.Argument(
+        metavar="HEIGHTMAP", help="a heightmap .npz (quadtrav import-heightmap makes one)")],
+    start: Annotated[str, typer.Option(help="X,Y in metres (or X,Y,YAW_DEG; default: facing "
+                                            "the goal)")],
+    goal: Annotated[str, typer.Option(help="X,Y in metres")],
+    source: Annotated[str, typer.Option(
+        help="the map the planner reads: a checkpoint, 'geometric' or 'none' (the goal "
+             "alone)")] = "data/models/improved/best.ckpt",
+    out: Annotated[Path, typer.Option(help="folder for <stem>.json, .png (and .gif)")] = Path(
+        "reports/plan"),
+    params: Annotated[Path, typer.Option(help="config: robot, dwa, navigate, maps")] = Path(
+        "params.yaml"),
+    gif: Annotated[bool, typer.Option("--gif", help="also an animation of the walk")] = False,
+) -> None:
+    """Plan a route on any heightmap and walk it closed loop: the DWA planner on the
+    classifier's map, the simulated robot following it.
+
+    Example: quadtrav plan data/own/dem.npz --start 1,1 --goal 6,4 --gif"""
+    from quadtrav.navigate.plan import parse_point, plan_route
+
+    try:
+        result = plan_route(heightmap_file, parse_point(start, "--start", with_yaw=True),
+                            parse_point(goal, "--goal"), source, out, params, gif)
+    except QuadtravError as error:
+        fail(error)
+    stem = heightmap_file.stem
+    typer.echo(f"{stem}: {result['outcome']} after {result['time_s']:.1f} s and "
+               f"{result['path_m']:.2f} m (straight line {result['straight_m']:.2f} m), "
+               f"{result['source']} map; wrote {out / stem}.json, .png"
+               + (", .gif" if gif else ""))
+
+
 EXPERIMENT_KIND_TAG = "mlflow.experimentKind"
 """The MLflow UI's experiment type: "custom_model_development" opens an experiment on its
 runs table (training curves, Compare), not on the GenAI views."""
