@@ -152,8 +152,10 @@ def stage_times(reports: Reports) -> str:
 
 def stage_times_compared(reports: Reports) -> str:
     """Each stage's wall time before and after (``reports/stage_times_before.json`` and
-    ``reports/stage_times.json``, each a ``quadtrav stage-times --json`` record), side by
-    side, the ablation's former one-stage-per-cell rows as one."""
+    ``reports/stage_times_after.json``, each a ``quadtrav stage-times --json`` record), side
+    by side, the ablation's former one-stage-per-cell rows as one; with each record's note
+    and, where both walked the rollouts, how much slower or faster the second machine was at
+    that stage, whose work is the same in both."""
     from quadtrav.stage_times import from_json, span_s
 
     def by_stage(saved: dict[str, Any]) -> tuple[dict[str, float], float]:
@@ -166,18 +168,25 @@ def stage_times_compared(reports: Reports) -> str:
         return seconds, span_s(rows)
 
     before_record = reports.json("stage_times_before.json")
-    after_record = reports.json("stage_times.json")
+    after_record = reports.json("stage_times_after.json")
     (before, before_span), (after, after_span) = by_stage(before_record), by_stage(after_record)
     names = list(after) + [name for name in before if name not in after]
 
     def cell(table: dict[str, float], name: str) -> str:
         return _minutes(table[name]) if name in table else "not run"
 
+    partial = any(name not in after for name in before)
     lines = [f"| stage | before ({before_record['commit'][:7]}) | "
              f"after ({after_record['commit'][:7]}) |", "|---|---|---|"]
     lines += [f"| {name} | {cell(before, name)} | {cell(after, name)} |" for name in names]
-    lines.append(f"| first start to last end | {_minutes(before_span)} | "
-                 f"{_minutes(after_span)} |")
+    lines.append(f"| first start to last end{' (of the stages run)' if partial else ''} | "
+                 f"{_minutes(before_span)} | {_minutes(after_span)} |")
+    lines += ["", f"Before: {before_record.get('note') or 'no note'}. After: "
+                  f"{after_record.get('note') or 'no note'}."]
+    if "rollouts" in before and "rollouts" in after:
+        lines[-1] += (f" The rollouts, the same work in both, took "
+                      f"{after['rollouts'] / before['rollouts']:.2f}x as long after: the "
+                      "machines differ by about that much.")
     return "\n".join(lines)
 
 
