@@ -144,3 +144,24 @@ def test_an_experiment_the_ablation_trained_is_reused_not_trained_again(
     with open(data / "val.npz", "ab") as handle:  # other validation data
         handle.write(b"\0")
     assert ablation_seed_for(training_config(cfg)[0], data, ablation) is None
+
+
+def test_at_the_committed_params_the_experiment_is_the_ablation_cells_seed_0():
+    """What the default experiment trains equals what the ablation's improved-train60-adam
+    seed 0 trained, but for what changes no result (:data:`NOT_RESULTS`), so `dvc repro`
+    takes it from the ablation instead of training it again."""
+    from quadtrav.ablation.stage import seed_config
+    from quadtrav.config import load_params
+    from quadtrav.experiment.run import MODEL_KEY, NOT_RESULTS
+    from tests.conftest import ROOT
+
+    params = ROOT / "params.yaml"
+    experiment, _ = training_config(load_params(params), params)
+    cell, model = seed_config(params, [], "improved-train60-adam", 0)
+
+    def comparable(cfg, key: str) -> tuple[dict, dict]:
+        train = OmegaConf.to_container(cfg.train, resolve=True)
+        return (OmegaConf.to_container(cfg.models[key], resolve=True),
+                {k: v for k, v in train.items() if k not in NOT_RESULTS})
+
+    assert comparable(experiment, MODEL_KEY) == comparable(cell, model)

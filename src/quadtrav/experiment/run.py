@@ -52,9 +52,10 @@ def _identity(model: DictConfig) -> dict[str, Any]:
     return fields
 
 
-NOT_RESULTS = ("num_threads",)
-"""``train`` settings that change how fast a run trains, not what it learns (torch's CPU
-threads may reorder float sums, so weights agree to rounding, not bit for bit)."""
+NOT_RESULTS = ("num_threads", "progress_bar")
+"""``train`` settings that change how fast a run trains or what it shows, not what it
+learns (torch's CPU threads may reorder float sums, so weights agree to rounding, not bit
+for bit; the ablation's side-by-side seeds draw no progress bar)."""
 
 
 def ablation_seed_for(training: DictConfig, data_dir: Path, ablation_dir: Path
