@@ -345,7 +345,7 @@ def plan_command(
     classifier's map, the simulated robot following it.
 
     Example: quadtrav plan data/own/dem.npz --start 1,1 --goal 6,4 --gif"""
-    from quadtrav.navigate.plan import parse_point, plan_route
+    from quadtrav.plan import parse_point, plan_route
 
     try:
         result = plan_route(heightmap_file, parse_point(start, "--start", with_yaw=True),

@@ -40,6 +40,7 @@ def tiny_params(**train) -> str:
         cfg.models[name].patch_size = PATCH if name == "baseline" else 24
     cfg.train = OmegaConf.merge(cfg.train, {
         "max_samples": 2400, "max_epochs": 3, "batch_size": 64, "progress_bar": False,
+        "epoch_samples": 0,  # an epoch is one pass over these tiny sets
         "num_threads": 1,  # tiny batches; and the machine's cores may be busy elsewhere
         **train,
     })

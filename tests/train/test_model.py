@@ -55,10 +55,11 @@ def test_both_models_compose_with_their_paper_settings():
 def test_train_config_validates_and_budgets_epochs():
     train = train_config(compose())
     assert train.val_set == "val" and train.deterministic
-    assert train.epochs_for(350_000) == 5  # the improved model on train60
-    assert train.epochs_for(70_000) == 25  # the baseline on train12
-    assert train.epochs_for(10) == train.max_epochs
-    assert train.epoch_samples == 0 and train.samples_per_epoch(70_000) == 70_000
+    # a check every epoch_samples (88,000) whatever the set, at most max_samples (1.75 M)
+    assert train.epochs_for(350_000) == 20  # the improved model on train60
+    assert train.epochs_for(70_000) == 20  # the baseline on train12
+    assert train.epochs_for(10) == 20  # checks count samples, not passes
+    assert train.epoch_samples == 88_000 and train.samples_per_epoch(70_000) == 88_000
 
 
 def test_fixed_epoch_size_budgets_the_same_epochs_for_every_set():
