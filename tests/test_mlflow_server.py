@@ -89,15 +89,20 @@ def mlflow_server(tmp_path: Path) -> Iterator[Server]:
                "--backend-store-uri", f"sqlite:///{root / 'mlflow.db'}",
                "--artifacts-destination", str(artifacts),
                "--host", "127.0.0.1", "--port", str(port), "--workers", "1"]
-    with open(log, "wb") as log_file:
-        proc = subprocess.Popen(command, cwd=root, env=env, stdin=subprocess.DEVNULL,
-                                stdout=log_file, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+    proc = spawn(command, root, env, log)
     try:
         wait_for_health(proc, url, log, "mlflow server")
         yield Server(url, artifacts, log)
     finally:
         stop_group(proc)
+
+
+def spawn(command: list[str], cwd: Path, env: dict[str, str], log: Path) -> subprocess.Popen:
+    """Start ``command`` in its own process group, its output to ``log``."""
+    with open(log, "wb") as log_file:
+        return subprocess.Popen(command, cwd=cwd, env=env, stdin=subprocess.DEVNULL,
+                                stdout=log_file, stderr=subprocess.STDOUT,
+                                start_new_session=True)
 
 
 def wait_for_health(proc: subprocess.Popen, url: str, log: Path, what: str) -> None:
@@ -267,10 +272,7 @@ def test_quadtrav_ui_serves_the_store_from_its_own_interpreter_without_the_venv_
            if not key.startswith(("MLFLOW_", "VIRTUAL_ENV"))}
     env.update(PATH="/usr/bin:/bin", MLFLOW_SERVER_ENABLE_JOB_EXECUTION="false")
     command = [str(Path(sys.executable).parent / "quadtrav"), "ui", "--port", str(port)]
-    with open(log, "wb") as log_file:
-        proc = subprocess.Popen(command, cwd=workspace, env=env, stdin=subprocess.DEVNULL,
-                                stdout=log_file, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+    proc = spawn(command, workspace, env, log)
     try:
         wait_for_health(proc, url, log, "quadtrav ui")
         server = Server(url, tmp_path, log)
