@@ -19,9 +19,15 @@ def git(cwd: Path, *args: str) -> str:
 @pytest.fixture
 def checkout(tmp_path: Path) -> Path:
     root = tmp_path / "checkout"
-    for name, text in {"dvc.yaml": "stages: {}\n", "src/pkg/a.py": "a = 1\n",
+    pipeline = ("stages:\n  make:\n    cmd: x\n    deps: [reports/kept, src/pkg]\n"
+                "    metrics: [reports/metrics/x.json: {cache: false}]\n"
+                "  per:\n    foreach: [a, b]\n    do:\n      cmd: y\n"
+                "      deps: [reports/metrics]\n      outs: [\"reports/kept/out_${item}.json\"]\n")
+    for name, text in {"dvc.yaml": pipeline, "src/pkg/a.py": "a = 1\n",
                        "src/pkg/b.py": "b = 2\n", ".gitignore": "build/\nignored.txt\n",
-                       "dvc.lock": "checkout's lock\n", "reports/metrics/x.json": "{}\n"}.items():
+                       "dvc.lock": "checkout's lock\n", "reports/metrics/x.json": "{}\n",
+                       "reports/kept/profile.json": "a kept profile's report\n",
+                       "reports/kept/out_a.json": "a stage's output\n"}.items():
         (root / name).parent.mkdir(parents=True, exist_ok=True)
         (root / name).write_text(text)
     git(root, "init", "-q")
@@ -37,8 +43,11 @@ def test_sync_copies_the_checkout_keeps_state_and_removes_stale_files(checkout: 
     first = sync(checkout, workdir)
     assert (workdir / "src/pkg/a.py").read_text() == "a = 1\n"
     assert (workdir / "new.py").is_file() and not (workdir / "ignored.txt").exists()
-    assert not (workdir / "dvc.lock").exists() and not (workdir / "reports").exists()
-    assert first.copied == 5 and first.removed == 0
+    assert not (workdir / "dvc.lock").exists() and not (workdir / "reports/metrics").exists()
+    # a pipeline input in a kept folder (read by a stage, written by none) is copied; outputs not
+    assert (workdir / "reports/kept/profile.json").read_text() == "a kept profile's report\n"
+    assert not (workdir / "reports/kept/out_a.json").exists()
+    assert first.copied == 6 and first.removed == 0
 
     for name, text in {"data/rollouts/m.npz": "state", ".dvc/cache/ab/cd": "cache",
                        "dvc.lock": "own lock", "mlflow.db": "store",

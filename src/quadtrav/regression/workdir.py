@@ -3,14 +3,19 @@
 :func:`sync` copies the checkout's files (tracked, and new ones git does not ignore) into the
 work directory and deletes files that left the checkout, but keeps the work directory's own
 state (:data:`KEEP`: stage outputs, DVC cache and lock, MLflow store), so a second run
-reruns only the stages whose code or params changed. :func:`make_repo` makes it a git
-repository with one commit (DVC wants one), :func:`write_profile_params` composes its
-params.yaml, and :func:`repro` runs ``dvc repro`` in it with the output streamed.
+reruns only the stages whose code or params changed. The one kind of file it copies into a
+kept folder is a pipeline input: a committed file a stage reads and no stage writes (a kept
+profile's report, such as ``reports/protocols_long/protocols.json``, which the summary reads).
+:func:`make_repo` makes it a git repository with one commit (DVC wants one),
+:func:`write_profile_params` composes its params.yaml, and :func:`repro` runs
+``dvc repro`` in it with the output streamed.
 """
 
 from __future__ import annotations
 
+import fnmatch
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -18,6 +23,8 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+import yaml
 
 from quadtrav.atomic import write_text
 from quadtrav.config import PARAMS_FILE, compose, params_text
@@ -64,7 +71,9 @@ def sync(root: Path, workdir: Path) -> SyncStats:
                                              check=False).returncode != 0:
         raise QuadtravError(workdir, "a work directory inside the checkout must be git-ignored "
                                      "(build/ is)")
-    files = [name for name in checkout_files(root) if not is_kept(name)]
+    listed = checkout_files(root)
+    inputs = pipeline_inputs(root, [name for name in listed if is_kept(name)])
+    files = [name for name in listed if not is_kept(name)] + inputs
     copied = unchanged = 0
     for name in files:
         source, dest = root / name, workdir / name
@@ -94,6 +103,37 @@ def sync(root: Path, workdir: Path) -> SyncStats:
         if not folder.is_symlink() and not any(folder.iterdir()):
             folder.rmdir()  # emptied: every file in it left the checkout
     return SyncStats(copied, unchanged, removed)
+
+
+def pipeline_inputs(root: Path, names: Sequence[str]) -> list[str]:
+    """Those of ``names`` that a stage of ``root``'s dvc.yaml depends on (the path itself or a
+    folder above it) and no stage writes (an output, metric or plot of any stage; a templated
+    ``${item}`` matches any name)."""
+    dvc_file = root / "dvc.yaml"
+    try:
+        stages = (yaml.safe_load(dvc_file.read_text()) or {}).get("stages") or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise QuadtravError(dvc_file, f"cannot read the pipeline: {exc}") from exc
+    deps, outs = set(), set()
+    for stage in stages.values():
+        stage = stage.get("do", stage)  # a foreach stage's template
+        deps.update(_paths(stage.get("deps")))
+        for key in ("outs", "metrics", "plots"):
+            outs.update(_paths(stage.get(key)))
+    deps = {re.sub(r"\$\{[^}]*\}", "*", dep) for dep in deps}
+    outs = {re.sub(r"\$\{[^}]*\}", "*", out) for out in outs}
+    return [name for name in names if _under_any(name, deps) and not _under_any(name, outs)]
+
+
+def _paths(entries) -> list[str]:
+    """The paths of a dvc.yaml list (``- path`` or ``- path: {options}``)."""
+    return [next(iter(entry)) if isinstance(entry, dict) else str(entry)
+            for entry in entries or ()]
+
+
+def _under_any(name: str, patterns: set[str]) -> bool:
+    return any(fnmatch.fnmatchcase(name, pattern) or fnmatch.fnmatchcase(name, f"{pattern}/*")
+               for pattern in patterns)
 
 
 def make_repo(workdir: Path, message: str) -> None:
