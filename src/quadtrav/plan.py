@@ -45,6 +45,8 @@ from quadtrav.rollouts.config import RolloutsConfig
 
 GEOMETRIC_FILE = Path("data/evaluation/geometric.json")
 GIF_FRAMES = 60
+RAW = "raw (no calibration for this classifier)"
+"""The result's ``calibration`` where the calibrate stage has no map for the classifier."""
 """Frames of the ``--gif`` animation (the trajectory's planning periods, evenly picked)."""
 
 
@@ -121,7 +123,7 @@ def cost_source(source: str, heightmap: Heightmap, cfg: Any, params: Path,
     calibrations = load_calibrations(calibration_file) if calibration_file.is_file() else {}
     if name in calibrations:
         return calibrated(tmap, calibrations[name]), name, f"{calibration_file} ({name})"
-    return tmap, name, "raw (no calibration for this classifier)"
+    return tmap, name, RAW
 
 
 def plan_route(heightmap_file: Path, start: tuple[float, ...], goal: tuple[float, float],
@@ -173,7 +175,8 @@ def plan_route(heightmap_file: Path, start: tuple[float, ...], goal: tuple[float
     maps = {s: g.prob.mean(axis=0) for s, g in grids.items()}
     extents = {s: (float(g.x[0]), float(g.x[-1]), float(g.y[0]), float(g.y[-1]))
                for s, g in grids.items()}
-    save_png(figure(heightmap, [record], [name], maps, extents), out_dir / f"{stem}.png")
+    titles = {name: "calibrated P" if calibration != RAW else "P, uncalibrated"}
+    save_png(figure(heightmap, [record], [name], maps, extents, titles), out_dir / f"{stem}.png")
     if gif:
         write_bytes(out_dir / f"{stem}.gif", animation(heightmap, walked.trajectory, goal))
     return result

@@ -298,21 +298,24 @@ MARKS = {"success": ("o", "limegreen"), "fell": ("x", "red"), "stuck": ("s", "or
 
 
 def figure(heightmap: Heightmap, records: list[dict], sources: list[str],
-           maps: dict[str, np.ndarray], extents: dict[str, tuple]):
+           maps: dict[str, np.ndarray], extents: dict[str, tuple],
+           map_titles: dict[str, str] | None = None):
     """Per source, one panel: its calibrated P (mean over headings; the heightmap for
-    goal-only), every episode's start, goal and path, the path ending in its outcome's
-    mark."""
+    goal-only; ``map_titles`` names another map, such as a raw P), every episode's start,
+    goal and path, the path ending in its outcome's mark."""
     from quadtrav.figures import plt  # the headless backend
 
     width, depth = heightmap.extent
     n = len(sources)
-    fig, axes = plt.subplots(1, n, figsize=(3.6 * n + 0.8, 4.0), layout="constrained",
-                             squeeze=False)
+    entries = len(MARKS) + 2  # the outcomes, start and goal
+    columns = min(entries, 4 * n)  # one legend row under four panels or more
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n + 0.8, 3.7 + 0.3 * -(-entries // columns)),
+                             layout="constrained", squeeze=False)
     for ax, source in zip(axes[0], sources, strict=True):
         if source in maps:
             image = ax.imshow(maps[source], origin="lower", extent=extents[source],
                               cmap="RdYlGn", vmin=0, vmax=1)
-            title = f"{source}: calibrated P"
+            title = f"{source}: {(map_titles or {}).get(source, 'calibrated P')}"
         else:
             image = ax.imshow(heightmap.heights, origin="lower", extent=(0, width, 0, depth),
                               cmap="terrain")
@@ -336,7 +339,7 @@ def figure(heightmap: Heightmap, records: list[dict], sources: list[str],
                                 label="start")[0],
                 axes[0][0].plot([], [], "*", color="yellow", mec="black", ls="none",
                                 label="goal")[0]]
-    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
+    fig.legend(handles=handles, loc="outside lower center", ncol=columns, fontsize=8)
     fig.suptitle(heightmap.name)
     return fig
 
