@@ -64,6 +64,24 @@ def import_heightmap(
                f"{width:g} x {depth:g} m, heights {low:.3f}..{high:.3f} m{placed}")
 
 
+@app.command("sample-dem")
+def sample_dem(
+    out: Annotated[Path, typer.Argument(help="the GeoTIFF to write (.tif)")],
+) -> None:
+    """Write a sample site's elevation model, a GeoTIFF in UTM 32N at 5 cm, to try the
+    commands for your own terrain on (boulders with one gap, low steps, a hillside).
+
+    Example: quadtrav sample-dem data/own/site.tif"""
+    from quadtrav.terrain.geotiff import SUFFIXES
+    from quadtrav.terrain.sample_site import CELL_M, EPSG, write_sample_site
+
+    if out.suffix.lower() not in SUFFIXES:
+        fail(QuadtravError(out, f"a GeoTIFF is written, so the name must end in "
+                                f"{' or '.join(SUFFIXES)}"))
+    columns, rows = write_sample_site(out)
+    typer.echo(f"wrote {out}: {columns} x {rows} cells of {CELL_M:g} m in EPSG:{EPSG}")
+
+
 @app.command("render-trial")
 def render_trial(
     rollout: Annotated[Path, typer.Argument(help="a trajectory file, data/rollouts/<map>.npz")],
@@ -303,6 +321,8 @@ def export_model(
     calibration: Annotated[Path | None, typer.Option(
         help="the calibrate stage's file; its map for this model goes into the metadata "
              "[default: data/calibration/calibration.json when it exists]")] = None,
+    metadata_json: Annotated[Path | None, typer.Option(
+        help="also write the file's metadata (parity included) as JSON here")] = None,
 ) -> None:
     """The CNN as ONNX: input 'heights' (N, P, P) metres, output 'p_traversable' (N,), the
     patch geometry, heading convention, training set and calibration as metadata; checked
@@ -323,6 +343,11 @@ def export_model(
                f"'heights' (N, {meta['patch_size']}, {meta['patch_size']}), "
                f"{'calibrated' if exported.calibrated else 'no calibration'}; onnxruntime "
                f"matches the package within {exported.parity_max_abs_diff:.2g}")
+    if metadata_json is not None:
+        from quadtrav.atomic import write_json
+
+        write_json(metadata_json, {"onnx": str(out), "bytes": out.stat().st_size, **meta})
+        typer.echo(f"wrote {metadata_json}")
 
 
 @app.command("plan")

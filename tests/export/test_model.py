@@ -104,6 +104,17 @@ def test_without_a_calibration_for_it_the_export_says_none(tmp_path):
     assert result.metadata["calibration"] == "none" and not result.calibrated
 
 
+def test_the_command_writes_the_files_metadata_as_json_on_request(tmp_path):
+    ckpt = checkpoint(tmp_path, "baseline")
+    out, meta = tmp_path / "baseline.onnx", tmp_path / "onnx.json"
+    result = run_module("quadtrav.cli", "export-model", str(ckpt), "--out", str(out),
+                        "--metadata-json", str(meta), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    written = json.loads(meta.read_text())
+    assert written == {"onnx": str(out), "bytes": out.stat().st_size, **read_metadata(out)}
+    assert float(written["parity_max_abs_diff"]) <= PARITY_TOLERANCE
+
+
 def test_a_refused_checkpoint_or_output_is_one_line_and_exit_2(tmp_path):
     notes = tmp_path / "notes.ckpt"
     notes.write_text("not a checkpoint")
