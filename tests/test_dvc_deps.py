@@ -122,3 +122,13 @@ def test_code_hash_changes_with_any_closure_file_only(tmp_path: Path):
     changed = code_sha256("quadtrav.a", package_dir=write_package(
         tmp_path / "three", {**files, "b.py": "x = 2\n"}))
     assert before == same != changed
+
+
+def test_command_module_of_one_command_or_a_list_running_one_module():
+    assert command_module("python -m quadtrav.cli plan x.npz") == "quadtrav.cli"
+    assert command_module(["python -m quadtrav.cli sample-dem a.tif",
+                           "python -m quadtrav.cli plan a.npz"]) == "quadtrav.cli"
+    with pytest.raises(ValueError, match="2 modules"):
+        command_module(["python -m quadtrav.cli plan a.npz", "python -m quadtrav.summary"])
+    with pytest.raises(ValueError, match="is not `python -m"):
+        command_module(["python -m quadtrav.cli plan a.npz", "bash run.sh"])

@@ -185,15 +185,21 @@ def fingerprint(parts: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def command_module(cmd: str) -> str:
+def command_module(cmd: str | list[str]) -> str:
     """The module a stage command ``python -m MODULE [args]`` runs (a package's
-    ``__main__``); ValueError for a command of another form."""
+    ``__main__``), or that every command of a list of them runs (a stage that calls one CLI
+    several times); ValueError for a command of another form or a list of several modules."""
     import shlex
 
-    words = shlex.split(cmd)
-    if words[:2] != ["python", "-m"] or len(words) < 3:
-        raise ValueError(f"stage command {cmd!r} is not `python -m MODULE ...`")
-    return entry_module(words[2])
+    modules = set()
+    for one in [cmd] if isinstance(cmd, str) else cmd:
+        words = shlex.split(one)
+        if words[:2] != ["python", "-m"] or len(words) < 3:
+            raise ValueError(f"stage command {one!r} is not `python -m MODULE ...`")
+        modules.add(entry_module(words[2]))
+    if len(modules) != 1:
+        raise ValueError(f"stage commands {cmd!r} run {len(modules)} modules, not one")
+    return modules.pop()
 
 
 def update_dvc_yaml(path: Path) -> list[str]:
