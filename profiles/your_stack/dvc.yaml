@@ -5,7 +5,8 @@
 # on 2 cores once the default pipeline has run (it reads the improved checkpoint, the
 # geometric baseline, the calibration and the navigate stage's planner settings); run it with
 #   dvc repro --single-item profiles/your_stack/dvc.yaml
-# It writes data/your_stack/ (the GeoTIFF, the heightmap, the ONNX file) and
+# It writes data/your_stack/ (the GeoTIFF, the heightmap, the ONNX file, the grid_map and
+# GeoTIFF maps) and
 # reports/your_stack/, committed and shown in docs/your-stack.md.
 stages:
   your_stack:
@@ -14,8 +15,8 @@ stages:
       - python -m quadtrav.cli sample-dem data/your_stack/site.tif
       - python -m quadtrav.cli import-heightmap data/your_stack/site.tif --out data/your_stack/site.npz
       - python -m quadtrav.cli traversability-map data/your_stack/site.npz --checkpoint data/models/improved/best.ckpt --out reports/your_stack/nav2 --format nav2
-      - python -m quadtrav.cli traversability-map data/your_stack/site.npz --checkpoint data/models/improved/best.ckpt --out reports/your_stack/grid_map --format grid_map
-      - python -m quadtrav.cli traversability-map data/your_stack/site.npz --checkpoint data/models/improved/best.ckpt --out reports/your_stack/geotiff --format geotiff
+      - python -m quadtrav.cli traversability-map data/your_stack/site.npz --checkpoint data/models/improved/best.ckpt --out data/your_stack/grid_map --format grid_map
+      - python -m quadtrav.cli traversability-map data/your_stack/site.npz --checkpoint data/models/improved/best.ckpt --out data/your_stack/geotiff --format geotiff
       - python -m quadtrav.cli export-model data/models/improved/best.ckpt --out data/your_stack/improved.onnx --metadata-json reports/your_stack/onnx.json
       - python -m quadtrav.cli plan data/your_stack/site.npz --start 1.5,2.5 --goal 8.5,5.0 --source data/models/improved/best.ckpt --out reports/your_stack/plan_improved --gif
       - python -m quadtrav.cli plan data/your_stack/site.npz --start 1.5,2.5 --goal 8.5,5.0 --source geometric --out reports/your_stack/plan_geometric
