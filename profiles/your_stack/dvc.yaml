@@ -5,9 +5,9 @@
 # on 2 cores once the default pipeline has run (it reads the improved checkpoint, the
 # geometric baseline, the calibration and the navigate stage's planner settings); run it with
 #   dvc repro --single-item profiles/your_stack/dvc.yaml
-# It writes data/your_stack/ (the GeoTIFF, the heightmap, the ONNX file, the grid_map and
-# GeoTIFF maps) and
-# reports/your_stack/, committed and shown in docs/your-stack.md.
+# It writes data/your_stack/ (the site's GeoTIFF and heightmap, the ONNX file, the grid_map
+# and GeoTIFF maps) and reports/your_stack/ (the nav2 map, the ONNX metadata, the three
+# routes), committed and shown in docs/your-stack.md.
 stages:
   your_stack:
     wdir: ../..
