@@ -7,6 +7,7 @@ import csv
 import json
 import os
 import re
+import shutil
 import signal
 import socket
 import subprocess
@@ -282,5 +283,50 @@ def test_quadtrav_ui_serves_the_store_from_its_own_interpreter_without_the_venv_
         assert printed == f"{url}/#/experiments/{found['experiment_id']}/runs"
         assert (workspace / "mlflow.db").is_file()
         assert b"<html" in server.request("/").lower()
+    finally:
+        stop_group(proc)
+
+
+BROWSER = next(filter(None, map(shutil.which, ("chromium", "chromium-browser",
+                                                "google-chrome"))), None)
+
+
+def rendered_dom(url: str, profile: Path) -> str:
+    """``url`` as a headless Chromium with a fresh profile renders it (the page's scripts
+    run for up to 30 s of virtual time), its DOM as HTML."""
+    result = subprocess.run(
+        [BROWSER, "--headless=new", "--no-sandbox", "--disable-gpu",
+         f"--user-data-dir={profile}", "--virtual-time-budget=30000", "--dump-dom", url],
+        capture_output=True, text=True, timeout=180)
+    assert result.returncode == 0, result.stderr[-2000:]
+    return result.stdout
+
+
+@pytest.mark.skipif(BROWSER is None, reason="no Chromium on PATH (Debian: apt-get install "
+                                            "chromium); the address is checked in a real "
+                                            "browser only where one is installed")
+def test_the_address_quadtrav_ui_prints_opens_the_runs_table_in_a_browser(tmp_path: Path):
+    """In a real browser (headless Chromium, a fresh profile) the printed address shows the
+    experiment's runs table with the store's run, not MLflow's GenAI landing page."""
+    import mlflow
+
+    workspace = tmp_path / "workspace"
+    workspace.mkdir()
+    (workspace / "dvc.yaml").write_text("stages: {}\n")
+    mlflow.set_tracking_uri(f"sqlite:///{workspace / 'mlflow.db'}")
+    mlflow.set_experiment(tracking.DEFAULT_EXPERIMENT)
+    with mlflow.start_run(run_name="browser-check-run"):
+        mlflow.log_metric("best_val_acc", 0.5)
+    log, port = tmp_path / "ui.log", free_port()
+    env = {key: value for key, value in os.environ.items() if not key.startswith("MLFLOW_")}
+    env["MLFLOW_SERVER_ENABLE_JOB_EXECUTION"] = "false"
+    proc = spawn([sys.executable, "-m", "quadtrav.cli", "ui", "--port", str(port)],
+                 workspace, env, log)
+    try:
+        wait_for_health(proc, f"http://127.0.0.1:{port}", log, "quadtrav ui")
+        printed = re.search(r"open (http://\S+)", log.read_text()).group(1)
+        page = rendered_dom(printed, tmp_path / "profile")
+        assert "Training runs" in page and "browser-check-run" in page, page[-3000:]
+        assert "Send your first trace" not in page
     finally:
         stop_group(proc)
