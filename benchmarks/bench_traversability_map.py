@@ -24,7 +24,10 @@ With the stage part (default; needs ``dvc repro evaluate``: the geometric fit an
 checkpoints), the ``maps`` stage's work on the first test terrain (stride 5, as the stage
 runs it) by the former route (every patch cut once and classified by all three
 classifiers, ``method="patches"``) and the dense route (``auto``), with the largest |P
-difference| between them. Everything is printed and written to ``--out``.
+difference| between them; and per CNN the dense pass over every window, kept at the stride
+afterwards (the stage until 2026-12-24), against the head run at the kept windows only
+(``dense_network(net, stride)``), on the same lattices. Everything is printed and written
+to ``--out``.
 """
 
 from __future__ import annotations
@@ -193,7 +196,40 @@ def stage_benchmark(heightmap: Heightmap, patch_cfg: PatchConfig, headings: int)
     print(f"  patches    {before_s:8.2f} s  (every patch cut and classified)")
     print(f"  dense      {after_s:8.2f} s  ({', '.join(row['methods'])})")
     print(f"  speed-up   {row['speedup']:8.1f}x, largest |P difference| {worst:.1e}")
+    row["kept_windows"] = kept_windows_benchmark(heightmap, classifiers, patch_cfg, headings)
     return row
+
+
+def kept_windows_benchmark(heightmap: Heightmap, classifiers: list, patch_cfg: PatchConfig,
+                           headings: int, stride: int = 5) -> dict:
+    """Per CNN, the dense pass over every window then kept at the stride (the stage before)
+    against the head run at the kept windows only (after), on the same lattices."""
+    from quadtrav.maps.compute import map_region
+    from quadtrav.maps.dense import dense_network, dense_probability
+    from quadtrav.maps.format import headings_of
+    from quadtrav.maps.lattice import heading_lattice
+
+    region = map_region(heightmap)
+    lattices = [heading_lattice(heightmap, float(yaw), patch_cfg, region, stride)
+                for yaw in headings_of(headings)]
+    rows = {}
+    for classifier in (c for c in classifiers if isinstance(c, CNNClassifier)):
+        every, kept = dense_network(classifier.net), dense_network(classifier.net, stride)
+
+        def run(net: Any, step: int) -> list[np.ndarray]:
+            return [dense_probability(net, lat.heights, lat.patch_size)[::step, ::step]
+                    for lat in lattices]
+
+        before, before_s = timed(run, every, stride)
+        after, after_s = timed(run, kept, 1)
+        worst = max(float(np.nanmax(np.abs(b - a))) for b, a in zip(before, after, strict=True))
+        rows[classifier.name] = {"every_window_s": round(before_s, 2),
+                                 "kept_windows_s": round(after_s, 2),
+                                 "speedup": round(before_s / after_s, 2),
+                                 "max_abs_p_difference": worst}
+        print(f"  {classifier.name}: every window {before_s:.2f} s, kept windows only "
+              f"{after_s:.2f} s ({before_s / after_s:.2f}x), largest |P difference| {worst:.1e}")
+    return rows
 
 
 def main() -> None:

@@ -145,6 +145,24 @@ def test_tiles_do_not_change_the_dense_result(cnn):
     np.testing.assert_allclose(dense_probability(dense, heights, 32, tile=7), whole, atol=1e-6)
 
 
+@pytest.mark.parametrize("stride", [2, 3, 5])
+def test_a_strided_dense_pass_gives_the_kept_windows_of_the_full_one(cnn, stride):
+    """The head run at the kept windows only (every stride-th, tiles of any size) gives
+    the logits the full dense pass gives there."""
+    heights = np.random.default_rng(1).normal(0, 0.1, (47 + 31, 38 + 31))
+    full = dense_probability(dense_network(cnn.net), heights, 32)
+    strided = dense_network(cnn.net, stride)
+    assert strided.output_stride == stride
+    for tile in (256, 7):
+        kept = dense_probability(strided, heights, 32, tile=tile)
+        assert kept.shape == full[::stride, ::stride].shape
+        np.testing.assert_allclose(kept, full[::stride, ::stride], atol=1e-6)
+    inside = np.zeros(kept.shape, bool)
+    inside[0, 0] = True  # one kept window: the tiles without it are skipped
+    partial = dense_probability(strided, heights, 32, inside, tile=2 * stride)
+    assert np.isfinite(partial[:2, :2]).all() and np.isnan(partial[2:, 2:]).all()
+
+
 def test_map_values_are_the_classifier_on_the_dataset_patch_of_that_pose(cnn, rough):
     assert isinstance(cnn, Classifier)
     tmap = traversability_map(rough, cnn, PATCH, headings=5, stride=4)

@@ -72,7 +72,7 @@ def traversability_maps(heightmap: Heightmap, classifiers: Sequence[Classifier],
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     region = map_region(heightmap, margin_m)
-    dense = {id(c): dense_network(c.net) for c in classifiers
+    dense = {id(c): dense_network(c.net, stride) for c in classifiers
              if method == "auto" and isinstance(c, CNNClassifier)
              and supports_dense(c.net, patch_cfg.heights)}
     yaws = headings_of(headings)
@@ -87,11 +87,10 @@ def traversability_maps(heightmap: Heightmap, classifiers: Sequence[Classifier],
             kept = lattice.inside[::stride, ::stride]
             for classifier, prob in zip(classifiers, probs, strict=True):
                 out = np.full(kept.shape, np.nan, np.float32)
-                if id(classifier) in dense:
-                    full = dense_probability(dense[id(classifier)], lattice.heights,
-                                             lattice.patch_size, _strided(lattice.inside,
-                                                                          stride), TILE)
-                    out[kept] = full[::stride, ::stride][kept]
+                if id(classifier) in dense:  # the kept windows alone
+                    dense_p = dense_probability(dense[id(classifier)], lattice.heights,
+                                                lattice.patch_size, kept, TILE)
+                    out[kept] = dense_p[kept]
                 else:
                     out[kept] = _classify(classifier, lattice, kept, heightmap, patch_cfg,
                                           method)
@@ -112,15 +111,6 @@ def traversability_maps(heightmap: Heightmap, classifiers: Sequence[Classifier],
                               {**meta, "method": "dense" if id(classifier) in dense else
                                ("lattice" if method == "auto" else "patches")})
             for classifier, prob in zip(classifiers, probs, strict=True)]
-
-
-def _strided(inside: np.ndarray, stride: int) -> np.ndarray:
-    """The block points a strided map keeps that are inside (for skipping whole tiles)."""
-    if stride == 1:
-        return inside
-    kept = np.zeros_like(inside)
-    kept[::stride, ::stride] = inside[::stride, ::stride]
-    return kept
 
 
 def _classify(classifier: Classifier, lattice: HeadingLattice, kept: np.ndarray,

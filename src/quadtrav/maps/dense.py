@@ -14,6 +14,13 @@ output, so the network applied to the raw lattice heights equals the patch CNN a
 window, up to float rounding: :func:`dense_logits` relies on it and refuses a CNN without
 the constraint. The image is processed in tiles of outputs (plus the P - 1 samples of
 context each needs), so memory stays bounded whatever the map's size.
+
+A map kept at a stride ``s`` (every s-th window along and across) needs the logits of those
+windows only: ``dense_network(net, stride=s)`` gives the first dense layer's convolution
+that stride, so the head (for the baseline CNN nearly all of the work: 845 x 128 weights
+per window against its trunk's 5 filters) runs at the kept windows alone. The trunk still
+runs at every sample the kept windows' features need, which with pools of 2 and a stride
+prime to 2 is every sample.
 """
 
 from __future__ import annotations
@@ -44,10 +51,13 @@ def supports_dense(net: TraversabilityCNN, heights: str = "base") -> bool:
             and heights in DENSE_HEIGHTS)
 
 
-def dense_network(net: TraversabilityCNN) -> nn.Sequential:
+def dense_network(net: TraversabilityCNN, stride: int = 1) -> nn.Sequential:
     """The fully convolutional equivalent of ``net`` (see the module docstring): input
     (B, 1, H, W) heights in metres, output (B, 2, H', W') logits, where output (b, a) is
-    the logits of the window whose first sample is input (b, a); H' >= H - P + 1."""
+    the logits of the window whose first sample is input (stride b, stride a);
+    H' = (H - P) // stride + 1. The network's ``output_stride`` is ``stride``."""
+    if stride < 1:
+        raise ValueError(f"stride must be at least 1, got {stride}")
     if not supports_dense(net):
         raise ValueError("the dense pass needs zero-sum first-layer kernels and valid padding")
     layers: list[nn.Module] = []
@@ -73,17 +83,19 @@ def dense_network(net: TraversabilityCNN) -> nn.Sequential:
         height = width = _feature_side(net)
         for layer in net.head:
             if isinstance(layer, nn.Linear):
-                if height:  # the first dense layer: the flattened (C, h, w) feature map
+                if height:  # the first dense layer: the flattened (C, h, w) feature map,
+                    # evaluated at the kept windows only
                     weight = layer.weight.reshape(layer.out_features, channels, height, width)
                     height = width = 0
+                    layers.append(_conv(weight, layer.bias, dilation, stride))
                 else:
-                    weight = layer.weight[:, :, None, None]
-                layers.append(_conv(weight, layer.bias, dilation))
+                    layers.append(_conv(layer.weight[:, :, None, None], layer.bias, 1))
             elif isinstance(layer, nn.ReLU):
                 layers.append(layer)
             elif not isinstance(layer, nn.Flatten | nn.Dropout):
                 raise TypeError(f"no dense equivalent of {type(layer).__name__}")
     dense = nn.Sequential(*layers).eval()
+    dense.output_stride = stride
     return dense.to(memory_format=torch.channels_last)
 
 
@@ -100,9 +112,10 @@ def _feature_side(net: TraversabilityCNN) -> int:
     return height
 
 
-def _conv(weight: torch.Tensor, bias: torch.Tensor | None, dilation: int) -> nn.Conv2d:
+def _conv(weight: torch.Tensor, bias: torch.Tensor | None, dilation: int,
+          stride: int = 1) -> nn.Conv2d:
     out_channels, in_channels, kh, kw = weight.shape
-    conv = nn.Conv2d(in_channels, out_channels, (kh, kw), dilation=dilation,
+    conv = nn.Conv2d(in_channels, out_channels, (kh, kw), stride=stride, dilation=dilation,
                      bias=bias is not None)
     conv.weight.copy_(weight)
     if bias is not None:
@@ -119,17 +132,20 @@ def tiles(rows: int, cols: int, tile: int = TILE) -> Iterator[tuple[slice, slice
 
 def dense_logits(dense: nn.Sequential, heights: np.ndarray, patch_size: int,
                  inside: np.ndarray | None = None, tile: int = TILE) -> np.ndarray:
-    """float32 (2, nb, na) logits of every P x P window of ``heights`` ((nb + P - 1,
-    na + P - 1) samples), tile by tile; tiles with no output ``inside`` are skipped (left
-    NaN)."""
-    nb, na = heights.shape[0] - patch_size + 1, heights.shape[1] - patch_size + 1
+    """float32 (2, nb, na) logits of the P x P windows of ``heights`` that start at every
+    ``dense.output_stride``-th sample (s): nb = (rows - P) // s + 1, na likewise; tile by
+    tile of about ``tile`` samples a side, a tile with no output ``inside`` (an (nb, na)
+    mask) skipped (left NaN)."""
+    stride = getattr(dense, "output_stride", 1)
+    nb = (heights.shape[0] - patch_size) // stride + 1
+    na = (heights.shape[1] - patch_size) // stride + 1
     out = np.full((2, nb, na), np.nan, np.float32)
     with torch.inference_mode():
-        for rows, cols in tiles(nb, na, tile):
+        for rows, cols in tiles(nb, na, max(1, tile // stride)):
             if inside is not None and not inside[rows, cols].any():
                 continue
-            window = heights[rows.start:rows.stop + patch_size - 1,
-                             cols.start:cols.stop + patch_size - 1]
+            window = heights[rows.start * stride:(rows.stop - 1) * stride + patch_size,
+                             cols.start * stride:(cols.stop - 1) * stride + patch_size]
             image = torch.from_numpy(np.ascontiguousarray(window, np.float32))[None, None]
             logits = dense(image.contiguous(memory_format=torch.channels_last))[0]
             out[:, rows, cols] = logits[:, :rows.stop - rows.start,
@@ -139,6 +155,6 @@ def dense_logits(dense: nn.Sequential, heights: np.ndarray, patch_size: int,
 
 def dense_probability(dense: nn.Sequential, heights: np.ndarray, patch_size: int,
                       inside: np.ndarray | None = None, tile: int = TILE) -> np.ndarray:
-    """float32 (nb, na) P(traversable) of every window (NaN in skipped tiles)."""
+    """float32 (nb, na) P(traversable) of every kept window (NaN in skipped tiles)."""
     logits = torch.from_numpy(dense_logits(dense, heights, patch_size, inside, tile))
     return torch.softmax(logits, dim=0)[1].numpy()
