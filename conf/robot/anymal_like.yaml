@@ -91,3 +91,21 @@ mpc:
   force_weight: 1.0e-5             # weight on |f|^2 (N^-2)
   f_min: 5.0                       # N, least normal force of a stance foot
   f_max: 600.0                     # N, largest normal force of a stance foot
+
+# What the robot sees of the terrain (quadtrav.robot.perceptive): the blind trot reads
+# nothing; the perceptive one reads the exact heightmap it walks on (plus noise_m of height
+# noise) to swing over what lies on a foot's path, land at the map's height and move each
+# foothold off edges, slopes and rough cells within a small window.
+perception:
+  controller: blind                # blind (proprioception only) or perceptive
+  clearance_m: 0.08                # swing apex above the highest terrain on the foot's path
+  swing_samples: 8                 # points of the lift-off to touch-down segment looked at
+  foothold_window_m: 0.10          # side of the square searched around the nominal foothold
+  foothold_cells: 5                # candidates a side in that window (odd: the nominal one in the middle)
+  distance_weight: 10.0            # cost per metre away from the nominal foothold
+  slope_weight: 1.0                # cost per unit surface gradient (rise per metre)
+  edge_weight: 2.0                 # cost of a cell with a discontinuity within edge_radius_m
+  rough_weight: 20.0               # cost per metre of height spread around the cell
+  edge_step_m: 0.04                # m, a local height range above this is an edge
+  edge_radius_m: 0.06              # m, how close to an edge a foot may land
+  noise_m: 0.0                     # m, std of the height noise on the perceived map

@@ -19,19 +19,21 @@ import mujoco
 import numpy as np
 
 from .config import RobotConfig
-from .controller import RobotState, TrotController
+from .controller import RobotState
 from .model import place_robot
+from .perceptive import make_controller
 
 
 class RobotBatch:
-    """K robots stepped in lockstep with a shared vectorised :class:`TrotController`."""
+    """K robots stepped in lockstep with a shared vectorised trot controller (blind, or
+    perceptive reading each robot's own terrain: ``robot.perception.controller``)."""
 
     def __init__(self, cfg: RobotConfig, models: Sequence[mujoco.MjModel]):
         self.cfg = cfg
         self.models = list(models)
         self.datas = [mujoco.MjData(m) for m in self.models]
         k = len(self.models)
-        self.controller = TrotController(cfg, k)
+        self.controller = make_controller(cfg, self.models)
         self._qpos = np.zeros((k, self.models[0].nq))
         self._qvel = np.zeros((k, self.models[0].nv))
         self._touch = np.zeros((k, 4))

@@ -18,6 +18,8 @@ import yaml
 
 Vec3 = tuple[float, float, float]
 STANCE_CONTROLLERS = ("mpc", "virtual_model")
+CONTROLLERS = ("blind", "perceptive")
+"""The blind trot (proprioception only) or the perceptive one that reads the map it walks on."""
 """How stance feet distribute the body's load: the convex MPC or the single-tick virtual model."""
 Range = tuple[float, float]
 
@@ -119,6 +121,22 @@ class MpcParams:
 
 
 @dataclass(frozen=True)
+class PerceptionParams:
+    controller: str
+    clearance_m: float
+    swing_samples: int
+    foothold_window_m: float
+    foothold_cells: int
+    distance_weight: float
+    slope_weight: float
+    edge_weight: float
+    rough_weight: float
+    edge_step_m: float
+    edge_radius_m: float
+    noise_m: float
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     name: str
     body: BodyParams
@@ -127,6 +145,7 @@ class RobotConfig:
     sim: SimParams
     gait: GaitParams
     mpc: MpcParams
+    perception: PerceptionParams
 
     @property
     def total_mass(self) -> float:
@@ -166,6 +185,15 @@ class RobotConfig:
              f"got {len(p.weights)}"),
             ("mpc.f_min", not 0 <= p.f_min <= p.f_max,
              f"must lie in [0, mpc.f_max = {p.f_max}], got {p.f_min}"),
+            ("perception.controller", self.perception.controller not in CONTROLLERS,
+             f"must be one of {', '.join(CONTROLLERS)}, got {self.perception.controller!r}"),
+            ("perception.foothold_cells", self.perception.foothold_cells < 1
+             or self.perception.foothold_cells % 2 == 0,
+             f"an odd number of cells a side (the nominal foothold in the middle), got "
+             f"{self.perception.foothold_cells}"),
+            ("perception.swing_samples", self.perception.swing_samples < 2,
+             f"must be at least 2 (lift-off and touch-down), got "
+             f"{self.perception.swing_samples}"),
         ]
         for key, bad, message in problems:
             if bad:
@@ -207,4 +235,5 @@ _SECTIONS: dict[str, type] = {
     "sim": SimParams,
     "gait": GaitParams,
     "mpc": MpcParams,
+    "perception": PerceptionParams,
 }

@@ -219,13 +219,16 @@ class TrotController:
         self.mpc_solves[m] = 0
         self.mpc_failures[m] = 0
 
+    state_fields = STATE_FIELDS
+    """The per-robot memory :meth:`snapshot` copies (a subclass adds its own)."""
+
     def snapshot(self, mask: np.ndarray) -> dict[str, np.ndarray]:
         """Copies of the controller memory of the robots selected by ``mask``."""
-        return {name: getattr(self, name)[mask] for name in STATE_FIELDS}
+        return {name: getattr(self, name)[mask] for name in self.state_fields}
 
     def restore(self, mask: np.ndarray, saved: dict[str, np.ndarray]) -> None:
         """Put back the memory taken by :meth:`snapshot` with the same ``mask``."""
-        for name in STATE_FIELDS:
+        for name in self.state_fields:
             getattr(self, name)[mask] = saved[name]
 
     def _feet_h(self, state: RobotState):
@@ -287,14 +290,15 @@ class TrotController:
         # 3. terrain estimate
         foot_z = zb[:, None] + p_h[..., 2]
         self.ground = np.where(loaded, foot_z, self.ground)
+        support = self._support()
         a_g = min(1.0, g.ground_filter * dt)
         slope_now = np.stack([
-            np.arctan2(self.ground[:, _LEFT].mean(1) - self.ground[:, _RIGHT].mean(1), self.hip_dy),
-            np.arctan2(self.ground[:, _HIND].mean(1) - self.ground[:, _FRONT].mean(1), self.hip_dx),
+            np.arctan2(support[:, _LEFT].mean(1) - support[:, _RIGHT].mean(1), self.hip_dy),
+            np.arctan2(support[:, _HIND].mean(1) - support[:, _FRONT].mean(1), self.hip_dx),
         ], axis=1)
         self.slope += a_g * (slope_now - self.slope)
         a_h = min(1.0, g.height_filter * dt)
-        self.height_target += a_h * (self.ground.mean(1) + self.foot_offset - self.height_target)
+        self.height_target += a_h * (support.mean(1) + self.foot_offset - self.height_target)
         roll_des = g.slope_follow * self.slope[:, 0]
         pitch_des = g.slope_follow * self.slope[:, 1]
 
@@ -402,7 +406,7 @@ class TrotController:
         td = np.empty((k, 4, 3))
         td[..., :2] = com_land[..., :2] + self.nominal[None, :, :2]
         td[..., 0] += (0.5 * self.t_stance * v_cmd)[:, None]
-        td[..., 2] = self.ground[r] - zb[:, None]
+        td[..., 2] = self._support()[r] - zb[:, None]
         feet = np.where(holding[..., None], p_h[:, None], td[:, None]) - com[:, :, None, :]
         normal = _roll_pitch_mat(self.slope[r, 0], self.slope[r, 1])[..., :, 2]
         forces, failed = self.mpc.forces(x0, ref[:, 1:], feet, stance, normal, g.friction_coef)
@@ -426,18 +430,36 @@ class TrotController:
         norm = np.linalg.norm(offset, axis=-1, keepdims=True)
         offset *= np.minimum(1.0, g.max_step / np.maximum(norm, 1e-9))
         td_h = np.concatenate([nominal[..., :2] + offset, np.zeros_like(offset[..., :1])], axis=-1)
-        td = base_pos[:, None, :] + np.einsum("kji,klj->kli", rz_t, td_h)
-        td[..., 2] = self.ground
+        td = self._touchdown(base_pos[:, None, :] + np.einsum("kji,klj->kli", rz_t, td_h))
         lo = self.p_liftoff
         lf = g.lift_fraction
         h = _smoothstep((s - lf) / (1.0 - 2.0 * lf))
-        top = np.maximum(lo[..., 2], td[..., 2]) + g.swing_height + g.stumble_height * self.stumbled
+        top = self._apex(lo, td)
         rise = lo[..., 2] + (top - lo[..., 2]) * _smoothstep(s / lf)
         fall = td[..., 2] + (top - td[..., 2]) * _smoothstep((1.0 - s) / lf)
         world = np.empty_like(p_h)
         world[..., :2] = lo[..., :2] + (td[..., :2] - lo[..., :2]) * h[..., None]
         world[..., 2] = np.where(s < 0.5, rise, fall)
         return np.einsum("kij,klj->kli", rz_t, world - base_pos[:, None, :])
+
+    def _support(self) -> np.ndarray:
+        """The height (K, 4) of the ground each foot stands or will stand on, which the body
+        height, the slope estimate and the MPC's landing feet follow: blind, the height each
+        foot last stood on."""
+        return self.ground
+
+    def _touchdown(self, td: np.ndarray) -> np.ndarray:
+        """The swing feet's touch-down points (K, 4, 3) in world coordinates from the Raibert
+        points ``td`` (z not yet set): blind, each foot lands at the height it last stood on."""
+        td[..., 2] = self.ground
+        return td
+
+    def _apex(self, lo: np.ndarray, td: np.ndarray) -> np.ndarray:
+        """Each swing's apex height (K, 4): blind, ``swing_height`` above the higher of its
+        lift-off and touch-down (plus the stumble reflex's extra height)."""
+        g = self.cfg.gait
+        top = np.maximum(lo[..., 2], td[..., 2]) + g.swing_height  # (a + b) + c, as before
+        return top + g.stumble_height * self.stumbled
 
     def _distribute(self, wrench, p_h, loaded, mu):
         """Least-squares foot forces (K, 4, 3) realising ``wrench`` with the loaded feet."""
