@@ -297,6 +297,9 @@ ceiling:
   bootstrap: 200
   seed: 0
   workers: 0
+robot_compare:
+  set: val
+  controllers: [blind, perceptive]
 arrival:
   sets: [val, test]
   lookback_s: 1.0

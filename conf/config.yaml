@@ -20,6 +20,7 @@ defaults:
   - evaluate: default
   - calibration: default
   - ceiling: default
+  - robot_compare: default   # the robots on val (profiles/robot_compare/)
   - arrival: default
   - dwa: default
   - navigate: default

@@ -18,9 +18,9 @@ import yaml
 
 Vec3 = tuple[float, float, float]
 STANCE_CONTROLLERS = ("mpc", "virtual_model")
+"""How stance feet distribute the body's load: the convex MPC or the single-tick virtual model."""
 CONTROLLERS = ("blind", "perceptive")
 """The blind trot (proprioception only) or the perceptive one that reads the map it walks on."""
-"""How stance feet distribute the body's load: the convex MPC or the single-tick virtual model."""
 Range = tuple[float, float]
 
 

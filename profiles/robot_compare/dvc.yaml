@@ -1,0 +1,57 @@
+# The robots compared on val, a kept profile: the blind trot and the perceptive one (robot.
+# perception.controller) each walk the val terrains under the pipeline's rollouts settings,
+# their walks labeled by the pipeline's label rule, and the default robot chosen on val by
+# label repeatability at a class balance in range (src/quadtrav/robot_compare/stage.py).
+# About 25 minutes on 2 cores once the terrain stage has run; run it with
+#   dvc repro --single-item profiles/robot_compare/dvc.yaml
+# It writes data/robot_compare/ and reports/robot_compare/ (committed; docs/findings.md and
+# docs/robot.md cite it).
+stages:
+  robot_compare:
+    wdir: ../..
+    cmd: python -m quadtrav.robot_compare
+    deps:
+      - data/terrains
+      - src/quadtrav/__init__.py
+      - src/quadtrav/atomic.py
+      - src/quadtrav/config.py
+      - src/quadtrav/errors.py
+      - src/quadtrav/figures.py
+      - src/quadtrav/fingerprint.py
+      - src/quadtrav/heightmap.py
+      - src/quadtrav/npz.py
+      - src/quadtrav/parallel.py
+      - src/quadtrav/paths.py
+      - src/quadtrav/tracking.py
+      - src/quadtrav/dataset/__init__.py
+      - src/quadtrav/dataset/calibrate.py
+      - src/quadtrav/dataset/config.py
+      - src/quadtrav/dataset/figure.py
+      - src/quadtrav/dataset/labels.py
+      - src/quadtrav/dataset/patches.py
+      - src/quadtrav/dataset/records.py
+      - src/quadtrav/dataset/repeats.py
+      - src/quadtrav/dataset/rules.py
+      - src/quadtrav/dataset/stage.py
+      - src/quadtrav/robot
+      - src/quadtrav/robot_compare
+      - src/quadtrav/rollouts/__init__.py
+      - src/quadtrav/rollouts/config.py
+      - src/quadtrav/rollouts/figure.py
+      - src/quadtrav/rollouts/records.py
+      - src/quadtrav/rollouts/stage.py
+      - src/quadtrav/rollouts/trials.py
+      - src/quadtrav/terrain/__init__.py
+      - src/quadtrav/terrain/figure.py
+    params:
+      - robot
+      - rollouts
+      - dataset
+      - robot_compare
+      - evaluate.test_set
+    outs:
+      - data/robot_compare:
+          persist: true
+      - reports/robot_compare:
+          cache: false
+          persist: true

@@ -1,0 +1,83 @@
+"""The robots compared on val: each controller walks and labels the set in folders of its
+own, through the rollouts and dataset stages' code; the choice follows its rule."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadtrav.robot_compare.stage import choose
+from quadtrav.rollouts.records import TerrainRollouts
+
+from ..conftest import assert_one_line_error, run_module
+
+
+@pytest.fixture
+def project(tiny_rollouts: Path, tmp_path: Path) -> Path:
+    root = tmp_path / "project"
+    shutil.copytree(tiny_rollouts, root)
+    return root
+
+
+SHORT_CALIBRATION = ("dataset.calibration.robots=2", "dataset.calibration.duration_s=4.0")
+
+
+def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(project):
+    result = run_module("quadtrav.robot_compare", *SHORT_CALIBRATION, cwd=project)
+    assert result.returncode == 0, result.stderr
+    report = json.loads((project / "reports/robot_compare/comparison.json").read_text())
+    assert report["set"] == "val"
+    assert [r["controller"] for r in report["robots"]] == ["blind", "perceptive"]
+    val = [entry["name"] for entry in
+           json.loads((project / "data/terrains/index.json").read_text())["val"]]
+    for row in report["robots"]:
+        out = project / "reports/robot_compare" / row["controller"]
+        rollouts = json.loads((out / "rollouts.json").read_text())
+        assert set(rollouts["sets"]) == {"val"}  # the one set, nothing else walked
+        assert row["falls"]["fell"] == rollouts["sets"]["val"]["end_reasons"]["fell"]
+        assert row["falls"]["trials"] == rollouts["sets"]["val"]["trials"] == sum(
+            f["trials"] for f in row["falls"]["families"].values())
+        assert set(json.loads((out / "dataset.json").read_text())["sets"]) == {"val"}
+        assert 0.0 <= row["traversable_share"] <= 1.0 and row["samples"] > 0
+        assert (project / f"data/robot_compare/{row['controller']}/datasets/val.npz").is_file()
+    # the blind robot's walks are the pipeline's own rollouts of val, sample for sample; the
+    # perceptive robot's are its own
+    for name in val:
+        blind, perceptive = (TerrainRollouts.load(
+            project / f"data/robot_compare/{c}/rollouts/{name}.npz").arrays()
+            for c in ("blind", "perceptive"))
+        pipeline = TerrainRollouts.load(project / f"data/rollouts/{name}.npz").arrays()
+        for key, array in pipeline.items():
+            np.testing.assert_array_equal(blind[key], array, err_msg=key)
+        assert not np.array_equal(perceptive["pose"], blind["pose"])
+    choice = report["choice"]
+    assert choice == choose(report["robots"], [0.35, 0.70])
+    table = (project / "reports/robot_compare/comparison.md").read_text()
+    assert "| blind |" in table and "| perceptive |" in table and "Chosen on val" in table
+    assert (project / "reports/robot_compare/comparison.png").stat().st_size > 10_000
+
+    # a second run resumes: nothing walked again
+    again = run_module("quadtrav.robot_compare", *SHORT_CALIBRATION, cwd=project)
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.count(f"{len(val)} already done, 0 to walk") == 2, again.stdout
+
+
+def test_the_choice_is_the_lowest_d_among_robots_with_a_balance_in_range():
+    def row(name, share, d):
+        return {"controller": name, "traversable_share": share, "d_single": d}
+
+    rows = [row("blind", 0.60, 0.10), row("perceptive", 0.75, 0.02), row("other", 0.50, 0.05)]
+    assert choose(rows, [0.35, 0.70]) == {
+        "rule": "natural traversable share in [0.35, 0.7], then the lowest single-walk d",
+        "qualified": ["blind", "other"], "chosen": "other"}
+    assert choose(rows, [0.80, 0.90])["chosen"] is None
+
+
+def test_choosing_on_the_test_set_is_refused(project):
+    result = run_module("quadtrav.robot_compare", "robot_compare.set=test", cwd=project)
+    assert_one_line_error(result, "robot_compare.set", "held-out test set")
+    result = run_module("quadtrav.robot_compare", "robot_compare.controllers=[blind,sighted]",
+                        cwd=project)
+    assert_one_line_error(result, "robot_compare.controllers", "sighted")
