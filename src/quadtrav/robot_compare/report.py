@@ -15,9 +15,13 @@ def _pct(value: float | None) -> str:
 def comparison_markdown(report: dict[str, Any]) -> str:
     """Per controller, on the compared set: falls, balance, label repeatability, speed; then
     the choice and its rule; then falls and d per family."""
+    return f"# The robots on {report['set']}\n\n" + comparison_tables(report)
+
+
+def comparison_tables(report: dict[str, Any]) -> str:
+    """:func:`comparison_markdown` without its title (what the docs show)."""
     rows = report["robots"]
-    lines = [f"# The robots on {report['set']}", "",
-             "| robot | trials | falls per trial | traversable (natural) | samples | "
+    lines = ["| robot | trials | falls per trial | traversable (natural) | samples | "
              "d, single walks (pairs) | d, pose-matched (coverage) | "
              "share of disagreeing pairs with one walk fallen | sim-s per process wall-s |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -32,7 +36,7 @@ def comparison_markdown(report: dict[str, Any]) -> str:
     choice = report["choice"]
     lines += ["", f"Chosen on {report['set']}: **{choice['chosen'] or 'none'}** "
                   f"({choice['rule']}; qualified: {', '.join(choice['qualified']) or 'none'}).",
-              "", "## Per family: falls per trial, traversable share, d of single walks", "",
+              "", "Per family: falls per trial, traversable share, d of single walks:", "",
               "| family | " + " | ".join(r["controller"] for r in rows) + " |",
               "|---|" + "---|" * len(rows)]
     families = sorted({f for r in rows for f in r["falls"]["families"]})

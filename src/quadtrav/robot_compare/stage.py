@@ -136,7 +136,8 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
         _, files = rollouts_stage.terrains_of([cfg.set], terrain_dir)
         falls = falls_by_family(files, rollout_dir)
         rows.append(robot_row(controller, cfg.set, rollouts, dataset, falls))
-    report = {"set": cfg.set, "robots": rows, "choice": choose(rows, traversable_range)}
+    report = {"set": cfg.set, "robots": rows, "choice": choose(rows, traversable_range),
+              "wall_s": round(time.time() - began, 1)}
     write_json(reports_dir / "comparison.json", report)
     write_text(reports_dir / "comparison.md", comparison_markdown(report))
     save_png(comparison_figure(report), reports_dir / "comparison.png")
