@@ -120,15 +120,14 @@ def pipeline_inputs(root: Path, names: Sequence[str]) -> list[str]:
         deps.update(_paths(stage.get("deps")))
         for key in ("outs", "metrics", "plots"):
             outs.update(_paths(stage.get(key)))
-    deps = {re.sub(r"\$\{[^}]*\}", "*", dep) for dep in deps}
-    outs = {re.sub(r"\$\{[^}]*\}", "*", out) for out in outs}
     return [name for name in names if _under_any(name, deps) and not _under_any(name, outs)]
 
 
 def _paths(entries) -> list[str]:
-    """The paths of a dvc.yaml list (``- path`` or ``- path: {options}``)."""
-    return [next(iter(entry)) if isinstance(entry, dict) else str(entry)
-            for entry in entries or ()]
+    """The paths of a dvc.yaml list (``- path`` or ``- path: {options}``) as patterns, a
+    template's ``${...}`` as ``*``."""
+    return [re.sub(r"\$\{[^}]*\}", "*", next(iter(entry)) if isinstance(entry, dict)
+                   else str(entry)) for entry in entries or ()]
 
 
 def _under_any(name: str, patterns: set[str]) -> bool:
