@@ -28,6 +28,24 @@ def isolated_mlflow(tmp_path_factory: pytest.TempPathFactory):
         yield uri
 
 
+@pytest.fixture(autouse=True)
+def mlflow_state_kept():
+    """No test leaves MLflow's process state to the tests after it. ``mlflow.set_tracking_uri``
+    and ``mlflow.set_experiment`` write ``$MLFLOW_TRACKING_URI`` and ``$MLFLOW_EXPERIMENT_ID``
+    (for child processes to inherit): one test pointing MLflow at a store of its own would
+    send every later test's stages, and the children they spawn, to that store. After each
+    test the ``MLFLOW_*`` variables are as before it and MLflow's URI is read from them."""
+    before = {key: value for key, value in os.environ.items() if key.startswith("MLFLOW_")}
+    yield
+    if "mlflow" in sys.modules:
+        import mlflow
+
+        mlflow.set_tracking_uri(None)  # forget the in-process URI (this also unsets the env)
+    for key in [key for key in os.environ if key.startswith("MLFLOW_")]:
+        del os.environ[key]
+    os.environ.update(before)
+
+
 @pytest.fixture
 def repo_copy(tmp_path: Path) -> Path:
     """A git repository holding this checkout's files (tracked and new, not ignored)."""

@@ -308,15 +308,18 @@ def rendered_dom(url: str, profile: Path) -> str:
 def test_the_address_quadtrav_ui_prints_opens_the_runs_table_in_a_browser(tmp_path: Path):
     """In a real browser (headless Chromium, a fresh profile) the printed address shows the
     experiment's runs table with the store's run, not MLflow's GenAI landing page."""
-    import mlflow
+    from mlflow.tracking import MlflowClient
 
     workspace = tmp_path / "workspace"
     workspace.mkdir()
     (workspace / "dvc.yaml").write_text("stages: {}\n")
-    mlflow.set_tracking_uri(f"sqlite:///{workspace / 'mlflow.db'}")
-    mlflow.set_experiment(tracking.DEFAULT_EXPERIMENT)
-    with mlflow.start_run(run_name="browser-check-run"):
-        mlflow.log_metric("best_val_acc", 0.5)
+    # a client of its own: the process-wide mlflow.set_tracking_uri would also point every
+    # later test's child processes at this store (it writes $MLFLOW_TRACKING_URI)
+    client = MlflowClient(f"sqlite:///{workspace / 'mlflow.db'}")
+    run = client.create_run(client.create_experiment(tracking.DEFAULT_EXPERIMENT),
+                            run_name="browser-check-run")
+    client.log_metric(run.info.run_id, "best_val_acc", 0.5)
+    client.set_terminated(run.info.run_id)
     log, port = tmp_path / "ui.log", free_port()
     env = {key: value for key, value in os.environ.items() if not key.startswith("MLFLOW_")}
     env["MLFLOW_SERVER_ENABLE_JOB_EXECUTION"] = "false"

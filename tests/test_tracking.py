@@ -137,3 +137,26 @@ def test_a_stage_pointed_at_no_server_fails_fast_before_its_work(tmp_path):
     assert len(lines) == 1 and lines[0].startswith(f"error: MLFLOW_TRACKING_URI={uri}: ")
     assert "no MLflow tracking server answers" in lines[0] and "unset" in lines[0]
     assert not (tmp_path / "data").exists()  # it stopped before the work
+
+
+def test_a_test_pointing_mlflow_elsewhere_leaves_the_next_test_alone_1_points(tmp_path):
+    """The first of two (pytest runs a module's tests in order): it points the process's
+    MLflow at a store of its own, as ``mlflow.set_tracking_uri`` does in any in-process
+    logging, which writes ``$MLFLOW_TRACKING_URI``."""
+    import mlflow
+
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'elsewhere.db'}")
+    mlflow.set_experiment("elsewhere")
+    assert os.environ["MLFLOW_TRACKING_URI"].endswith("elsewhere.db")
+    assert "MLFLOW_EXPERIMENT_ID" in os.environ
+
+
+def test_a_test_pointing_mlflow_elsewhere_leaves_the_next_test_alone_2_finds(isolated_mlflow):
+    """The second: the session's store again, for this process and the children it spawns
+    (conftest's ``mlflow_state_kept``), as the pipeline test's queued experiments need."""
+    import mlflow
+
+    assert os.environ["MLFLOW_TRACKING_URI"] == isolated_mlflow
+    assert "MLFLOW_EXPERIMENT_ID" not in os.environ
+    assert mlflow.get_tracking_uri() == isolated_mlflow
+    assert tracking.tracking_uri() == isolated_mlflow
