@@ -82,6 +82,8 @@ stages:
       - src/quadtrav/protocols/__init__.py
       - src/quadtrav/protocols/report.py
       - src/quadtrav/robot
+      - src/quadtrav/robot_compare/__init__.py
+      - src/quadtrav/robot_compare/report.py
       - src/quadtrav/rollouts/__init__.py
       - src/quadtrav/rollouts/config.py
       - src/quadtrav/rollouts/figure.py

@@ -220,6 +220,7 @@ def profiles(reports: Reports) -> str:
     from quadtrav.stage_times import from_json, span_s
 
     scaling = reports.json("scaling_profile/stage_times.json")
+    robots = reports.json("robot_compare/comparison.json")
     runs = sum(len(s["training_wall_s"]) for s in long["setups"].values()) * len(long["seeds"])
     lines = ["| profile | command | committed outputs | measured cost on 2 cores |",
              "|---|---|---|---|",
@@ -233,7 +234,10 @@ def profiles(reports: Reports) -> str:
              "| the scaling curve, 12 to 240 maps | `quadtrav params +profile=scaling && "
              "dvc repro scaling`, in a second worktree | `reports/scaling_profile/` | "
              f"{_minutes(span_s(from_json(scaling)))} of stages at "
-             f"{scaling['commit'][:7]} |"]
+             f"{scaling['commit'][:7]} |",
+             "| the robots on val | `dvc repro --single-item "
+             "profiles/robot_compare/dvc.yaml` | `reports/robot_compare/` | "
+             f"{_minutes(robots['wall_s'])} |"]
     return "\n".join(lines)
 
 
@@ -573,6 +577,16 @@ def architecture_gap(report: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def robot_compare(reports: Reports) -> str:
+    """The robots compared on val (the kept profile ``profiles/robot_compare/``): the
+    comparison's tables and figure, and the choice."""
+    from quadtrav.robot_compare.report import comparison_tables
+
+    report = reports.json("robot_compare/comparison.json")
+    return (comparison_tables(report).rstrip("\n") + "\n\n"
+            "![falls and d per family](../reports/robot_compare/comparison.png)")
+
+
 BLOCKS: dict[str, Callable[[Reports], str]] = {
     "glance": glance, "stage-times": stage_times, "repro-time": repro_time,
     "stage-times-compared": stage_times_compared, "profiles": profiles,
@@ -582,7 +596,7 @@ BLOCKS: dict[str, Callable[[Reports], str]] = {
     "ablation": ablation, "navigation": navigation, "training": training,
     "map-benchmark": map_benchmark, "dataset": dataset, "envelope": envelope,
     "symmetry": symmetry, "study": study, "scaling": scaling,
-    "scaling-profile": scaling_profile,
+    "scaling-profile": scaling_profile, "robot-compare": robot_compare,
 }
 
 
