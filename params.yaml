@@ -299,7 +299,12 @@ ceiling:
   workers: 0
 robot_compare:
   set: val
-  controllers: [blind, perceptive]
+  robots:
+    blind: {controller: blind}
+    perceptive: {controller: perceptive}
+    perceptive-harder:
+      controller: perceptive
+      difficulty: [0.65, 1.0]
 arrival:
   sets: [val, test]
   lookback_s: 1.0

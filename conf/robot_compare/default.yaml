@@ -1,8 +1,14 @@
-# The robots compared on val (`dvc repro profiles/robot_compare/dvc.yaml`,
-# reports/robot_compare/): each controller of robot.perception walks the same terrains of
-# `set` under the same rollouts settings, its walks labeled by the dataset stage's rule,
-# and the default robot is chosen on that set (never test) by the label rules' own
-# criterion: of the robots whose natural traversable share lies in
-# dataset.rules.traversable_range, the one with the lower single-walk pair disagreement d.
+# The robots compared on val (`dvc repro --single-item profiles/robot_compare/dvc.yaml`,
+# reports/robot_compare/): each robot, a controller of robot.perception and optionally a
+# terrain difficulty of its own, walks the terrains of `set` under the same rollouts
+# settings, its walks labeled by the dataset stage's rule, and the default robot is chosen
+# on that set (never test) by the label rules' own criterion: of the robots whose natural
+# traversable share lies in dataset.rules.traversable_range, the one with the lower
+# single-walk pair disagreement d.
 set: val
-controllers: [blind, perceptive]
+robots:
+  blind: {controller: blind}
+  perceptive: {controller: perceptive}
+  # on the pipeline's maps ([0.5, 1]) the perceptive robot's val was 76.6% traversable
+  # (the run of 2026-12-24 at e6253b6), above the range: its val maps at a harder span
+  perceptive-harder: {controller: perceptive, difficulty: [0.65, 1.0]}

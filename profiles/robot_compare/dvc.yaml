@@ -1,8 +1,9 @@
 # The robots compared on val, a kept profile: the blind trot and the perceptive one (robot.
-# perception.controller) each walk the val terrains under the pipeline's rollouts settings,
-# their walks labeled by the pipeline's label rule, and the default robot chosen on val by
-# label repeatability at a class balance in range (src/quadtrav/robot_compare/stage.py).
-# About 25 minutes on 2 cores once the terrain stage has run; run it with
+# perception.controller), the latter also on val maps of a harder span, each walk the val
+# terrains under the pipeline's rollouts settings, their walks labeled by the pipeline's
+# label rule, and the default robot chosen on val by label repeatability at a class
+# balance in range (src/quadtrav/robot_compare/stage.py). About 20 minutes on 2 cores
+# once the terrain stage has run; run it with
 #   dvc repro --single-item profiles/robot_compare/dvc.yaml
 # It writes data/robot_compare/ and reports/robot_compare/ (committed; docs/findings.md and
 # docs/robot.md cite it).
@@ -42,8 +43,13 @@ stages:
       - src/quadtrav/rollouts/stage.py
       - src/quadtrav/rollouts/trials.py
       - src/quadtrav/terrain/__init__.py
+      - src/quadtrav/terrain/families.py
       - src/quadtrav/terrain/figure.py
+      - src/quadtrav/terrain/generate.py
+      - src/quadtrav/terrain/metrics.py
+      - src/quadtrav/terrain/stage.py
     params:
+      - terrain
       - robot
       - rollouts
       - dataset

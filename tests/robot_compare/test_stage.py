@@ -22,18 +22,21 @@ def project(tiny_rollouts: Path, tmp_path: Path) -> Path:
 
 
 SHORT_CALIBRATION = ("dataset.calibration.robots=2", "dataset.calibration.duration_s=4.0")
+HARDER = ("robot_compare.robots.perceptive-harder.difficulty=[0.9,1.0]",)  # tiny: [0.8, 1]
 
 
 def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(project):
-    result = run_module("quadtrav.robot_compare", *SHORT_CALIBRATION, cwd=project)
+    result = run_module("quadtrav.robot_compare", *SHORT_CALIBRATION, *HARDER, cwd=project)
     assert result.returncode == 0, result.stderr
     report = json.loads((project / "reports/robot_compare/comparison.json").read_text())
     assert report["set"] == "val"
-    assert [r["controller"] for r in report["robots"]] == ["blind", "perceptive"]
+    assert [(r["robot"], r["controller"], r["difficulty"]) for r in report["robots"]] == [
+        ("blind", "blind", [0.8, 1.0]), ("perceptive", "perceptive", [0.8, 1.0]),
+        ("perceptive-harder", "perceptive", [0.9, 1.0])]
     val = [entry["name"] for entry in
            json.loads((project / "data/terrains/index.json").read_text())["val"]]
     for row in report["robots"]:
-        out = project / "reports/robot_compare" / row["controller"]
+        out = project / "reports/robot_compare" / row["robot"]
         rollouts = json.loads((out / "rollouts.json").read_text())
         assert set(rollouts["sets"]) == {"val"}  # the one set, nothing else walked
         assert row["falls"]["fell"] == rollouts["sets"]["val"]["end_reasons"]["fell"]
@@ -41,7 +44,7 @@ def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(
             f["trials"] for f in row["falls"]["families"].values())
         assert set(json.loads((out / "dataset.json").read_text())["sets"]) == {"val"}
         assert 0.0 <= row["traversable_share"] <= 1.0 and row["samples"] > 0
-        assert (project / f"data/robot_compare/{row['controller']}/datasets/val.npz").is_file()
+        assert (project / f"data/robot_compare/{row['robot']}/datasets/val.npz").is_file()
     # the blind robot's walks are the pipeline's own rollouts of val, sample for sample; the
     # perceptive robot's are its own
     for name in val:
@@ -52,6 +55,14 @@ def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(
         for key, array in pipeline.items():
             np.testing.assert_array_equal(blind[key], array, err_msg=key)
         assert not np.array_equal(perceptive["pose"], blind["pose"])
+    # a robot with a difficulty of its own walks the set's maps regenerated at it: the same
+    # seeds and families, other heights
+    own = json.loads((project / "data/robot_compare/perceptive-harder/terrains/index.json")
+                     .read_text())["val"]
+    pipeline_val = json.loads((project / "data/terrains/index.json").read_text())["val"]
+    assert [(m["seed"], m["family"]) for m in own] == [
+        (m["seed"], m["family"]) for m in pipeline_val]
+    assert all(0.9 <= m["difficulty"] <= 1.0 for m in own)
     choice = report["choice"]
     assert choice == choose(report["robots"], [0.35, 0.70])
     table = (project / "reports/robot_compare/comparison.md").read_text()
@@ -59,14 +70,14 @@ def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(
     assert (project / "reports/robot_compare/comparison.png").stat().st_size > 10_000
 
     # a second run resumes: nothing walked again
-    again = run_module("quadtrav.robot_compare", *SHORT_CALIBRATION, cwd=project)
+    again = run_module("quadtrav.robot_compare", *SHORT_CALIBRATION, *HARDER, cwd=project)
     assert again.returncode == 0, again.stderr
-    assert again.stdout.count(f"{len(val)} already done, 0 to walk") == 2, again.stdout
+    assert again.stdout.count(f"{len(val)} already done, 0 to walk") == 3, again.stdout
 
 
 def test_the_choice_is_the_lowest_d_among_robots_with_a_balance_in_range():
     def row(name, share, d):
-        return {"controller": name, "traversable_share": share, "d_single": d}
+        return {"robot": name, "traversable_share": share, "d_single": d}
 
     rows = [row("blind", 0.60, 0.10), row("perceptive", 0.75, 0.02), row("other", 0.50, 0.05)]
     assert choose(rows, [0.35, 0.70]) == {
@@ -75,9 +86,13 @@ def test_the_choice_is_the_lowest_d_among_robots_with_a_balance_in_range():
     assert choose(rows, [0.80, 0.90])["chosen"] is None
 
 
-def test_choosing_on_the_test_set_is_refused(project):
+def test_choosing_on_the_test_set_and_a_robot_no_stage_can_walk_are_refused(project):
     result = run_module("quadtrav.robot_compare", "robot_compare.set=test", cwd=project)
     assert_one_line_error(result, "robot_compare.set", "held-out test set")
-    result = run_module("quadtrav.robot_compare", "robot_compare.controllers=[blind,sighted]",
+    result = run_module("quadtrav.robot_compare", "robot_compare.robots.blind.controller=sighted",
                         cwd=project)
-    assert_one_line_error(result, "robot_compare.controllers", "sighted")
+    assert_one_line_error(result, "robot_compare.robots.blind.controller", "sighted")
+    result = run_module("quadtrav.robot_compare",
+                        "robot_compare.robots.perceptive-harder.difficulty=[0.9,0.5]", cwd=project)
+    assert_one_line_error(result, "robot_compare.robots.perceptive-harder.difficulty",
+                          "[low, high]")

@@ -24,11 +24,12 @@ def comparison_tables(report: dict[str, Any]) -> str:
     lines = ["| robot | trials | falls per trial | traversable (natural) | samples | "
              "d, single walks (pairs) | d, pose-matched (coverage) | "
              "share of disagreeing pairs with one walk fallen | sim-s per process wall-s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         one = r["by_fall"]["one"]["share_of_disagreements"]
         lines.append(
-            f"| {r['controller']} | {r['falls']['trials']} | {_pct(r['falls']['fell_share'])} "
+            f"| {r['robot']} | {r['controller']} | {r['difficulty'][0]:g}-{r['difficulty'][1]:g} "
+            f"| {r['falls']['trials']} | {_pct(r['falls']['fell_share'])} "
             f"| {_pct(r['traversable_share'])} | {r['samples']} "
             f"| {_pct(r['d_single'])} ({r['d_single_pairs']}) "
             f"| {_pct(r['d_pose_matched'])} ({_pct(r['pose_matched_coverage'])}) "
@@ -37,7 +38,7 @@ def comparison_tables(report: dict[str, Any]) -> str:
     lines += ["", f"Chosen on {report['set']}: **{choice['chosen'] or 'none'}** "
                   f"({choice['rule']}; qualified: {', '.join(choice['qualified']) or 'none'}).",
               "", "Per family: falls per trial, traversable share, d of single walks:", "",
-              "| family | " + " | ".join(r["controller"] for r in rows) + " |",
+              "| family | " + " | ".join(r["robot"] for r in rows) + " |",
               "|---|" + "---|" * len(rows)]
     families = sorted({f for r in rows for f in r["falls"]["families"]})
     for family in families:
@@ -75,7 +76,7 @@ def comparison_figure(report: dict[str, Any]) -> Figure:
                              (axes[1], "d", "Label disagreement d, single walks")):
         for k, r in enumerate(rows):
             ax.bar(x + (k - (len(rows) - 1) / 2) * width,
-                   [value(r, f, which) for f in families], width, label=r["controller"])
+                   [value(r, f, which) for f in families], width, label=r["robot"])
         ax.set_xticks(x, families, fontsize=8)
         ax.set_ylabel("%")
         ax.set_title(f"{title} on {report['set']}", fontsize=10)
