@@ -73,6 +73,10 @@ def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(
     again = run_module("quadtrav.robot_compare", *SHORT_CALIBRATION, *HARDER, cwd=project)
     assert again.returncode == 0, again.stderr
     assert again.stdout.count(f"{len(val)} already done, 0 to walk") == 3, again.stdout
+    # a resumed run has no wall time for what it did not walk, so it states no speed
+    assert all(r["sim_s_per_process_wall_s"] > 0 for r in report["robots"])
+    resumed = json.loads((project / "reports/robot_compare/comparison.json").read_text())
+    assert [r["sim_s_per_process_wall_s"] for r in resumed["robots"]] == [None] * 3
 
 
 def test_the_choice_is_the_lowest_d_among_robots_with_a_balance_in_range():

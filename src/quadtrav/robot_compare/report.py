@@ -21,7 +21,7 @@ def comparison_markdown(report: dict[str, Any]) -> str:
 def comparison_tables(report: dict[str, Any]) -> str:
     """:func:`comparison_markdown` without its title (what the docs show)."""
     rows = report["robots"]
-    lines = ["| robot | trials | falls per trial | traversable (natural) | samples | "
+    lines = ["| robot | controller | terrain difficulty | trials | falls per trial | traversable (natural) | samples | "
              "d, single walks (pairs) | d, pose-matched (coverage) | "
              "share of disagreeing pairs with one walk fallen | sim-s per process wall-s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -33,7 +33,7 @@ def comparison_tables(report: dict[str, Any]) -> str:
             f"| {_pct(r['traversable_share'])} | {r['samples']} "
             f"| {_pct(r['d_single'])} ({r['d_single_pairs']}) "
             f"| {_pct(r['d_pose_matched'])} ({_pct(r['pose_matched_coverage'])}) "
-            f"| {_pct(one)} | {r['sim_s_per_process_wall_s']} |")
+            f"| {_pct(one)} | {r['sim_s_per_process_wall_s'] or 'n/a (resumed)'} |")
     choice = report["choice"]
     lines += ["", f"Chosen on {report['set']}: **{choice['chosen'] or 'none'}** "
                   f"({choice['rule']}; qualified: {', '.join(choice['qualified']) or 'none'}).",

@@ -96,8 +96,12 @@ def robot_row(name: str, set_name: str, rollouts: dict, dataset: dict,
         "flat_advancement_m": dataset["calibration"]["flat_advancement_m"],
         "simulated_s": walked["simulated_s"],
         "process_wall_s": walked["wall_s"],
+        # a speed only where this run walked every terrain of the set: a resumed map's
+        # simulated seconds have no wall time here
         "sim_s_per_process_wall_s": (round(walked["simulated_s"] / walked["wall_s"], 2)
-                                     if walked["wall_s"] else None),
+                                     if walked["wall_s"]
+                                     and rollouts["terrains_walked"] == walked["terrains"]
+                                     else None),
         "terrains_walked_this_run": rollouts["terrains_walked"],
         "stage_wall_s": rollouts["wall_s"],
     }
