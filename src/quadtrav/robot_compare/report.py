@@ -21,8 +21,8 @@ def comparison_markdown(report: dict[str, Any]) -> str:
 def comparison_tables(report: dict[str, Any]) -> str:
     """:func:`comparison_markdown` without its title (what the docs show)."""
     rows = report["robots"]
-    lines = ["| robot | controller | terrain difficulty | trials | falls per trial | traversable (natural) | samples | "
-             "d, single walks (pairs) | d, pose-matched (coverage) | "
+    lines = ["| robot | controller | terrain difficulty | trials | falls per trial | "
+             "traversable (natural) | samples | d, single walks (pairs) | d, pose-matched (coverage) | "
              "share of disagreeing pairs with one walk fallen | sim-s per process wall-s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
