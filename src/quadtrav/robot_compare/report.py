@@ -22,8 +22,9 @@ def comparison_tables(report: dict[str, Any]) -> str:
     """:func:`comparison_markdown` without its title (what the docs show)."""
     rows = report["robots"]
     lines = ["| robot | controller | terrain difficulty | trials | falls per trial | "
-             "traversable (natural) | samples | d, single walks (pairs) | d, pose-matched (coverage) | "
-             "share of disagreeing pairs with one walk fallen | sim-s per process wall-s |",
+             "traversable (natural) | samples | d, single walks (pairs) | "
+             "d, pose-matched (coverage) | share of disagreeing pairs with one walk fallen | "
+             "sim-s per process wall-s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         one = r["by_fall"]["one"]["share_of_disagreements"]
