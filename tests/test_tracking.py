@@ -1,6 +1,8 @@
 import os
 from pathlib import Path
 
+import pytest
+
 from quadtrav import tracking
 from quadtrav.paths import project_root, workspace_root
 from tests.conftest import ROOT
@@ -139,12 +141,18 @@ def test_a_stage_pointed_at_no_server_fails_fast_before_its_work(tmp_path):
     assert not (tmp_path / "data").exists()  # it stopped before the work
 
 
+_FOUND_BY_THE_FIRST: dict[str, str] = {}
+
+
 def test_a_test_pointing_mlflow_elsewhere_leaves_the_next_test_alone_1_points(tmp_path):
-    """The first of two (pytest runs a module's tests in order): it points the process's
-    MLflow at a store of its own, as ``mlflow.set_tracking_uri`` does in any in-process
-    logging, which writes ``$MLFLOW_TRACKING_URI``."""
+    """The first of two (pytest runs a module's tests in order): it notes the ``MLFLOW_*``
+    variables it found, then points the process's MLflow at a store of its own, as
+    ``mlflow.set_tracking_uri`` does in any in-process logging, which writes
+    ``$MLFLOW_TRACKING_URI`` (and ``set_experiment`` ``$MLFLOW_EXPERIMENT_ID``)."""
     import mlflow
 
+    _FOUND_BY_THE_FIRST.update(
+        {key: value for key, value in os.environ.items() if key.startswith("MLFLOW_")})
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'elsewhere.db'}")
     mlflow.set_experiment("elsewhere")
     assert os.environ["MLFLOW_TRACKING_URI"].endswith("elsewhere.db")
@@ -152,11 +160,15 @@ def test_a_test_pointing_mlflow_elsewhere_leaves_the_next_test_alone_1_points(tm
 
 
 def test_a_test_pointing_mlflow_elsewhere_leaves_the_next_test_alone_2_finds(isolated_mlflow):
-    """The second: the session's store again, for this process and the children it spawns
-    (conftest's ``mlflow_state_kept``), as the pipeline test's queued experiments need."""
+    """The second: the ``MLFLOW_*`` variables as the first found them, so the session's
+    store again, for this process and the children it spawns (conftest's
+    ``mlflow_state_kept``), as the pipeline test's queued experiments need."""
     import mlflow
 
+    if not _FOUND_BY_THE_FIRST:
+        pytest.skip("runs after the first of the pair")
+    assert {key: value for key, value in os.environ.items()
+            if key.startswith("MLFLOW_")} == _FOUND_BY_THE_FIRST
     assert os.environ["MLFLOW_TRACKING_URI"] == isolated_mlflow
-    assert "MLFLOW_EXPERIMENT_ID" not in os.environ
     assert mlflow.get_tracking_uri() == isolated_mlflow
     assert tracking.tracking_uri() == isolated_mlflow
