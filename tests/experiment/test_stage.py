@@ -49,7 +49,8 @@ def test_trains_scores_and_logs_one_named_tagged_run(exp_project: Path, isolated
 
 
 def test_the_experiment_trains_under_its_own_budget_with_the_top_level_optimizer():
-    cfg = compose(["model=baseline", "optimizer=adam", "experiment.max_samples=7000"])
+    cfg = compose(["model=baseline", "optimizer=adam", "experiment.max_samples=7000",
+                   "experiment.epoch_samples=3500"])
     assert cfg.model.optimizer.name == "adam"  # conf/config.yaml: model.optimizer: ${optimizer}
     assert cfg.models.baseline.optimizer.name == "adadelta"  # the headline model untouched
     training, experiment = training_config(cfg)

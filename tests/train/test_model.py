@@ -2,6 +2,7 @@
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from quadtrav.config import compose
 from quadtrav.errors import QuadtravError
@@ -67,6 +68,27 @@ def test_fixed_epoch_size_budgets_the_same_epochs_for_every_set():
     assert train.epochs_for(350_000) == train.epochs_for(70_000) == 2
     with pytest.raises(QuadtravError, match=r"train\.epoch_samples: must not be negative"):
         train_config(compose(["train.epoch_samples=-1"]))
+
+
+@pytest.mark.parametrize("key", ["train", "ablation", "experiment", "study"])
+def test_a_check_larger_than_the_budget_is_refused(key):
+    """An epoch of more samples than the budget's cap would train past it (the first epoch
+    runs whole): 88,000 samples for a budget of 3,000, as a tiny config once did."""
+    from quadtrav.ablation.config import ablation_config
+    from quadtrav.experiment.config import experiment_config
+    from quadtrav.study.config import study_config
+
+    check = {"train": train_config, "ablation": ablation_config,
+             "experiment": experiment_config, "study": study_config}[key]
+    def config(epoch_samples: int):  # resolved: the study's budget interpolates the grid's
+        return OmegaConf.create(OmegaConf.to_container(compose(
+            [f"{key}.max_samples=3000", f"{key}.epoch_samples={epoch_samples}"]), resolve=True))
+
+    check(config(3000))  # a budget of exactly one check is allowed
+    cfg = config(88000)
+    with pytest.raises(QuadtravError, match=rf"{key}\.epoch_samples: 88,000 is more than "
+                                            rf"{key}\.max_samples \(3,000\)"):
+        check(cfg)
 
 
 @pytest.mark.parametrize(("name", "expected_params", "block_shapes"), [

@@ -9,6 +9,7 @@ from omegaconf import DictConfig
 
 from quadtrav.config import section
 from quadtrav.errors import QuadtravError
+from quadtrav.train.config import check_budget
 
 
 @dataclass
@@ -44,6 +45,7 @@ def ablation_config(cfg: DictConfig, where: str | Path = "params.yaml") -> Ablat
     for name in ("max_samples", "epoch_samples", "patience"):
         if getattr(ablation, name) < 1:
             raise QuadtravError(f"{where}: ablation.{name}", "must be at least 1")
+    check_budget(ablation.max_samples, ablation.epoch_samples, "ablation", where)
     if ablation.workers < 0:
         raise QuadtravError(f"{where}: ablation.workers", "must not be negative")
     models, optimizers = cfg.get("models", {}), cfg.get("optimizers", {})

@@ -12,6 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from quadtrav.config import section
 from quadtrav.errors import QuadtravError
+from quadtrav.train.config import check_budget
 
 MODEL_KEY = "experiment"
 """The key the experiment's model is trained under (``models.experiment`` in memory)."""
@@ -38,6 +39,7 @@ def experiment_config(cfg: DictConfig, where: str | Path = "params.yaml") -> Exp
     for name in ("epoch_samples", "num_threads"):
         if getattr(experiment, name) < 0:
             raise QuadtravError(f"{where}: experiment.{name}", "must not be negative")
+    check_budget(experiment.max_samples, experiment.epoch_samples, "experiment", where)
     if "model" not in cfg or "optimizer" not in cfg:
         missing = "model" if "model" not in cfg else "optimizer"
         raise QuadtravError(f"{where}: {missing}", "section missing (the experiment's "

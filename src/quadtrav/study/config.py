@@ -16,7 +16,7 @@ from omegaconf import DictConfig
 from quadtrav.config import section
 from quadtrav.dataset.config import HEIGHTS, PatchConfig
 from quadtrav.errors import QuadtravError
-from quadtrav.train.config import SCHEDULES, TARGETS
+from quadtrav.train.config import SCHEDULES, TARGETS, check_budget
 
 
 @dataclass
@@ -88,6 +88,7 @@ def study_config(cfg: DictConfig, where: str | Path = "params.yaml") -> StudyCon
     for name in ("max_samples", "epoch_samples", "patience"):
         if getattr(study, name) < 1:
             raise bad(name, "must be at least 1")
+    check_budget(study.max_samples, study.epoch_samples, "study", where)
     models, optimizers = cfg.get("models", {}), cfg.get("optimizers", {})
     if not study.setups:
         raise bad("setups", "needs at least one architecture")

@@ -185,6 +185,7 @@ def train_config(cfg: DictConfig, where: str | Path = "params.yaml") -> TrainCon
     for field_name in ("epoch_samples", "num_workers", "num_threads"):
         if getattr(train, field_name) < 0:
             raise QuadtravError(f"{where}: train.{field_name}", "must not be negative")
+    check_budget(train.max_samples, train.epoch_samples, "train", where)
     if train.target not in TARGETS:
         raise QuadtravError(f"{where}: train.target", f"must be one of {', '.join(TARGETS)}")
     if train.schedule not in SCHEDULES:
@@ -194,6 +195,16 @@ def train_config(cfg: DictConfig, where: str | Path = "params.yaml") -> TrainCon
         raise QuadtravError(f"{where}: train.accelerator",
                             f"must be one of {', '.join(ACCELERATORS)}")
     return train
+
+
+def check_budget(max_samples: int, epoch_samples: int, key: str,
+                 where: str | Path = "params.yaml") -> None:
+    """A run's checks must fit its budget: an epoch of ``epoch_samples`` larger than
+    ``max_samples`` would train past the cap it states (the first epoch runs whole)."""
+    if epoch_samples > max_samples:
+        raise QuadtravError(f"{where}: {key}.epoch_samples",
+                            f"{epoch_samples:,} is more than {key}.max_samples "
+                            f"({max_samples:,}): a run would see more samples than its cap")
 
 
 def _check_model(model: ModelConfig, key: str, where: str | Path) -> None:
