@@ -31,7 +31,7 @@ def tiny_pipeline_params(root: Path) -> str:
                              "batch_size": 4})
     cfg.dataset.calibration.merge_with({"robots": 2, "duration_s": 4.0})
     cfg.models.baseline.train_set = "train60"
-    cfg.train.merge_with({"max_samples": 3000, "max_epochs": 2, "batch_size": 64,
+    cfg.train.merge_with({"max_samples": 3000, "epoch_samples": 1500, "batch_size": 64,
                           "progress_bar": False})
     cfg.ablation.merge_with({"seeds": [0, 1], "max_samples": 1000, "epoch_samples": 500,
                              "patience": 2})
@@ -42,6 +42,8 @@ def tiny_pipeline_params(root: Path) -> str:
     cfg.evaluate.maps.merge_with({"headings": 4, "stride": 10})
     cfg.navigate.merge_with({"episodes_per_terrain": 1, "timeout_s": 12.0, "workers": 1})
     cfg.navigate.episodes.merge_with({"min_distance_m": 1.5, "max_distance_m": 3.5})
+    # one planner setting: tuning on val is tests/navigate's (six settings per episode here)
+    cfg.navigate.tune.merge_with({"reject_below": [0.5], "risk_gain": [0.0]})
     cfg.experiment.merge_with({"max_samples": 1000, "epoch_samples": 500})
     cfg.protocols.setups = OmegaConf.create({"baseline": "baseline-tiny",
                                              "improved": "improved-tiny"})
