@@ -103,6 +103,16 @@ def is_group_override(override: str, root: Path | None = None) -> bool:
     return (root or project_root()).joinpath(CONF_DIR, key).is_dir()
 
 
+def check_budget(max_samples: int, epoch_samples: int, key: str,
+                 where: str | Path = "params.yaml") -> None:
+    """A run's checks must fit its budget: an epoch of ``epoch_samples`` larger than
+    ``max_samples`` would train past the cap it states (the first epoch runs whole)."""
+    if epoch_samples > max_samples:
+        raise QuadtravError(f"{where}: {key}.epoch_samples",
+                            f"{epoch_samples:,} is more than {key}.max_samples "
+                            f"({max_samples:,}): a run would see more samples than its cap")
+
+
 def section(cfg: DictConfig, key: str, schema: type[T], where: str | Path = PARAMS_FILE) -> T:
     """Validate ``cfg[key]`` against the dataclass ``schema`` and return an instance of it.
 

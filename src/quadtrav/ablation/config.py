@@ -7,9 +7,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from quadtrav.config import section
+from quadtrav.config import check_budget, section
 from quadtrav.errors import QuadtravError
-from quadtrav.train.config import check_budget
 
 
 @dataclass

@@ -10,9 +10,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from quadtrav.config import section
+from quadtrav.config import check_budget, section
 from quadtrav.errors import QuadtravError
-from quadtrav.train.config import check_budget
 
 MODEL_KEY = "experiment"
 """The key the experiment's model is trained under (``models.experiment`` in memory)."""

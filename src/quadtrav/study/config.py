@@ -13,10 +13,10 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from quadtrav.config import section
+from quadtrav.config import check_budget, section
 from quadtrav.dataset.config import HEIGHTS, PatchConfig
 from quadtrav.errors import QuadtravError
-from quadtrav.train.config import SCHEDULES, TARGETS, check_budget
+from quadtrav.train.config import SCHEDULES, TARGETS
 
 
 @dataclass

@@ -18,7 +18,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from quadtrav.config import section
+from quadtrav.config import check_budget, section
 from quadtrav.errors import QuadtravError
 
 PADDINGS = ("valid", "same")
@@ -195,16 +195,6 @@ def train_config(cfg: DictConfig, where: str | Path = "params.yaml") -> TrainCon
         raise QuadtravError(f"{where}: train.accelerator",
                             f"must be one of {', '.join(ACCELERATORS)}")
     return train
-
-
-def check_budget(max_samples: int, epoch_samples: int, key: str,
-                 where: str | Path = "params.yaml") -> None:
-    """A run's checks must fit its budget: an epoch of ``epoch_samples`` larger than
-    ``max_samples`` would train past the cap it states (the first epoch runs whole)."""
-    if epoch_samples > max_samples:
-        raise QuadtravError(f"{where}: {key}.epoch_samples",
-                            f"{epoch_samples:,} is more than {key}.max_samples "
-                            f"({max_samples:,}): a run would see more samples than its cap")
 
 
 def _check_model(model: ModelConfig, key: str, where: str | Path) -> None:
