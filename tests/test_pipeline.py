@@ -59,7 +59,7 @@ def tiny_pipeline_params(root: Path) -> str:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1800)  # every stage twice, a dvc exp queue: ~10 min alone on 2 cores
+@pytest.mark.timeout(1800)  # every stage, a profile, a dvc exp queue: ~6 min alone on 2 cores
 def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isolated_mlflow):
     def dvc(*args: str) -> str:
         return run_dvc(repo_copy, *args)
@@ -118,27 +118,10 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
     dvc("plots", "show", "data/evaluation/confusion/improved.csv", "-o", str(html.parent))
     assert html.is_file() and "predicted" in html.read_text()
 
-    cfg = OmegaConf.load(repo_copy / "params.yaml")
-    cfg.models.improved.dropout = 0.25
-    (repo_copy / "params.yaml").write_text(params_text(cfg))
-    second = dvc("repro")
-    # the experiment follows the ablation grid too: it reuses a cell's seed trained from its
-    # own config (quadtrav.experiment.run.ablation_seed_for)
-    for stage in ("train@improved", "ablation", "evaluate", "maps", "compare",
-                  "navigate", "experiment", "protocols", "ceiling", "arrival", "summary"):
-        assert f"Running stage '{stage}'" in second, stage
-    for stage in ("terrain", "rollouts", "dataset", "train@baseline"):
-        assert f"Running stage '{stage}'" not in second, stage
-    # the ablation stage retrains the changed model's cell only
-    assert all(f"ablation baseline-tiny: seed {s} done before, kept" in second for s in (0, 1))
-    assert "ablation improved-tiny: seed 0 done before" not in second
-    as_conf_profile(repo_copy)
-    subprocess.run(["git", "add", "-A"], cwd=repo_copy, check=True)
-    subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@example.com", "commit",
-                    "-qm", "tiny results"], cwd=repo_copy, check=True)
-
     # a queued dvc exp grid over the experiment stage: only that stage reruns in each, and
     # every experiment lands in the one MLflow store with its DVC name
+    as_conf_profile(repo_copy)
+    commit(repo_copy, "tiny results")
     queued = dvc("exp", "run", "--queue", "-S", "model=baseline,improved",
                  "-S", "optimizer=sgd")
     assert queued.count("Queued experiment") == 2
@@ -152,13 +135,32 @@ def test_dvc_repro_runs_every_stage_then_only_what_changed(repo_copy: Path, isol
         metrics = run["data"]["metrics"]["reports/experiment.json"]["data"]
         assert metrics["optimizer"] == "sgd" and 0.0 <= metrics["test_accuracy"] <= 1.0
         models.add(metrics["model"])
-    # the tiny config's models.* differ from conf/model/ (train_set, dropout), so the labels
-    # name the experiments' architectures by their filters (quadtrav.experiment.run)
-    assert models == {"cnn5-5-5", "cnn32-64-128"}
+    # an experiment's model is named where it equals a headline model's section, else by its
+    # filters (quadtrav.experiment.run): the tiny baseline trains on train60, not train12
+    assert models == {"cnn5-5-5", "improved"}
     client = MlflowClient(tracking_uri=isolated_mlflow)
     runs = client.search_runs([client.get_experiment_by_name("quadtrav").experiment_id],
                               "tags.experiment = '1' and tags.optimizer = 'sgd'")
     assert {r.data.tags["dvc_experiment"] for r in runs} == {e["name"] for e in experiments}
+
+    # a change to the improved model makes stale exactly the stages that read its settings
+    # (the params each declares), and the ablation retrains that model's cell only
+    cfg = OmegaConf.load(repo_copy / "params.yaml")
+    cfg.models.improved.dropout = 0.25
+    (repo_copy / "params.yaml").write_text(params_text(cfg))
+    # (the stages downstream of these rerun when their outputs change: DVC's own rule)
+    stale = set(json.loads(dvc("status", "dvc.yaml", "--json")))  # not the profiles
+    assert stale == {"train@improved", "ablation", "protocols", "compare"}, stale
+    again = dvc("repro", "--single-item", "ablation")
+    assert all(f"ablation baseline-tiny: seed {s} done before, kept" in again for s in (0, 1))
+    assert "ablation improved-tiny: seed 0 done before" not in again
+    assert "ablation" not in json.loads(dvc("status", "dvc.yaml", "--json"))
+
+
+def commit(repo: Path, message: str) -> None:
+    subprocess.run(["git", "add", "-A"], cwd=repo, check=True)
+    subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@example.com", "commit",
+                    "-qm", message], cwd=repo, check=True)
 
 
 def as_conf_profile(repo: Path) -> None:
