@@ -24,11 +24,15 @@ $(STAMP): requirements.lock pyproject.toml
 repro: $(STAMP)  ## run the pipeline (dvc repro) from the committed params.yaml
 	dvc repro
 
-test: $(STAMP)  ## all tests, the slow end-to-end ones included
-	$(PYTHON) -m pytest
+# Test files side by side: pytest-xdist workers (auto: one per core), each file on one worker,
+# in collection order (tests/conftest.py puts the files declaring the longest time-out first)
+TEST_WORKERS ?= auto
+SIDE_BY_SIDE := -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
+test: $(STAMP)  ## all tests, the slow end-to-end ones included; test files side by side
+	$(PYTHON) -m pytest $(SIDE_BY_SIDE)
 
 test-fast: $(STAMP)  ## the tests without the slow end-to-end ones
-	$(PYTHON) -m pytest -m "not slow"
+	$(PYTHON) -m pytest -m "not slow" $(SIDE_BY_SIDE)
 
 lint: $(STAMP)
 	$(PYTHON) -m ruff check src tests benchmarks

@@ -16,6 +16,19 @@ from quadtrav.config import compose, params_text
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The test files that declare the longest time-out run first, the rest in their order.
+    ``make test`` runs files side by side (pytest-xdist, ``--dist loadfile`` in collection
+    order): the end-to-end pipeline test, a third of the suite's time on its own, must not
+    start last and run alone at the end."""
+    longest: dict[Path, float] = {}
+    for item in items:
+        marker = item.get_closest_marker("timeout")
+        declared = float(marker.args[0]) if marker is not None and marker.args else 0.0
+        longest[item.path] = max(longest.get(item.path, 0.0), declared)
+    items.sort(key=lambda item: -longest[item.path])  # stable: each file's tests in order
+
+
 @pytest.fixture(autouse=True, scope="session")
 def isolated_mlflow(tmp_path_factory: pytest.TempPathFactory):
     """Every run of the test session, in-process or in a child process, logs to one private
