@@ -16,6 +16,20 @@ from quadtrav.config import compose, params_text
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """Side by side, each pytest-xdist worker runs on cores of its own (its share of this
+    process's CPU affinity), and so does every process its tests start: the stages size
+    their pools and torch its threads by the affinity (quadtrav.parallel.available_cores),
+    so two workers on two cores run two busy processes, not four that thrash."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")  # gw0, gw1, ... on a worker only
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "0") or 0)
+    if not worker.startswith("gw") or count < 2 or not hasattr(os, "sched_setaffinity"):
+        return
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) >= count:
+        os.sched_setaffinity(0, cores[int(worker[2:]) % count::count])
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """The test files that declare the longest time-out run first, the rest in their order.
     ``make test`` runs files side by side (pytest-xdist, ``--dist loadfile`` in collection

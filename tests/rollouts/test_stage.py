@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
 from quadtrav.heightmap import Heightmap
 from quadtrav.rollouts.records import TerrainRollouts
@@ -24,6 +26,15 @@ def stage(root: Path) -> subprocess.CompletedProcess:
 
 def rollout_bytes(root: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted((root / "data/rollouts").glob("*.npz"))}
+
+
+@pytest.fixture
+def walked_project(tiny_rollouts: Path, tmp_path: Path) -> Path:
+    """A fresh copy of the tiny project after one run of the stage (the session's walk,
+    made by the same command: the tests of what a second run does need not walk first)."""
+    root = tmp_path / "walked"
+    shutil.copytree(tiny_rollouts, root)
+    return root
 
 
 def test_walks_every_unique_terrain_once_and_summarises(tiny_project: Path):
@@ -50,45 +61,43 @@ def test_walks_every_unique_terrain_once_and_summarises(tiny_project: Path):
     assert "sim-s per wall-s" in result.stderr
 
 
-def test_second_run_keeps_finished_terrains(tiny_project: Path):
-    assert stage(tiny_project).returncode == 0
-    before = rollout_bytes(tiny_project)
-    again = stage(tiny_project)
+def test_second_run_keeps_finished_terrains(walked_project: Path):
+    before = rollout_bytes(walked_project)
+    assert len(before) == 8
+    again = stage(walked_project)
     assert "8 already done, 0 to walk" in again.stdout
-    assert rollout_bytes(tiny_project) == before
+    assert rollout_bytes(walked_project) == before
 
 
-def test_changed_config_walks_again(tiny_project: Path):
-    assert stage(tiny_project).returncode == 0
-    (tiny_project / "params.yaml").write_text(tiny_params(speed_mps=0.3))
-    result = stage(tiny_project)
+def test_changed_config_walks_again(walked_project: Path):
+    (walked_project / "params.yaml").write_text(tiny_params(speed_mps=0.3))
+    result = stage(walked_project)
     assert "0 already done, 8 to walk" in result.stdout
 
 
-def test_a_change_upstream_walks_again_and_an_unrelated_one_does_not(tiny_project: Path,
+def test_a_change_upstream_walks_again_and_an_unrelated_one_does_not(walked_project: Path,
                                                                      tmp_path: Path):
-    assert stage(tiny_project).returncode == 0
-    before = rollout_bytes(tiny_project)
+    before = rollout_bytes(walked_project)
 
     unrelated = edited_package(tmp_path / "unrelated", "navigate/dwa.py")
-    result = run_module("quadtrav.rollouts", cwd=tiny_project, package=unrelated)
+    result = run_module("quadtrav.rollouts", cwd=walked_project, package=unrelated)
     assert "8 already done, 0 to walk" in result.stdout, result.stderr
-    assert rollout_bytes(tiny_project) == before
+    assert rollout_bytes(walked_project) == before
 
-    victim = sorted((tiny_project / "data/terrains/val").glob("*.npz"))[0]  # one data file
+    victim = sorted((walked_project / "data/terrains/val").glob("*.npz"))[0]  # one data file
     heightmap = Heightmap.load(victim)
     heightmap.heights[0, 0] += 0.01
     heightmap.save(victim)
-    result = stage(tiny_project)
+    result = stage(walked_project)
     assert "7 already done, 1 to walk" in result.stdout, result.stderr
-    after = rollout_bytes(tiny_project)
+    after = rollout_bytes(walked_project)
     assert {n for n in before if after[n] != before[n]} == {victim.name}
 
     # one line of heightmap.py, whose height_at decides falls: every terrain again
     edited = edited_package(tmp_path / "edited", "heightmap.py")
-    result = run_module("quadtrav.rollouts", cwd=tiny_project, package=edited)
+    result = run_module("quadtrav.rollouts", cwd=walked_project, package=edited)
     assert "0 already done, 8 to walk" in result.stdout, result.stderr
-    again = rollout_bytes(tiny_project)
+    again = rollout_bytes(walked_project)
     assert all(again[n] != after[n] for n in after)  # each file names the code it came from
 
 
@@ -138,15 +147,14 @@ def test_unknown_set_is_named(tiny_project: Path):
     assert_one_line_error(result, "rollouts.sets", "no terrain set 'nope'")
 
 
-def test_render_trial(tiny_project: Path):
-    assert stage(tiny_project).returncode == 0
+def test_render_trial(walked_project: Path):
     # the longest trial of the project (on these hard maps many end within a second)
-    files = sorted((tiny_project / "data/rollouts").glob("*.npz"))
+    files = sorted((walked_project / "data/rollouts").glob("*.npz"))
     rollout, trial = max(((f, int(np.argmax(TerrainRollouts.load(f).end_time))) for f in files),
                          key=lambda ft: TerrainRollouts.load(ft[0]).end_time[ft[1]])
     result = run_module("quadtrav.cli", "render-trial", str(rollout), "--trial", str(trial),
                         "--out", "trial.gif", "--width", "160", "--height", "120",
-                        "--every", "10", cwd=tiny_project)
+                        "--every", "10", cwd=walked_project)
     if "no offscreen renderer" in result.stderr:
         assert_one_line_error(result, "no offscreen renderer")
         pytest.skip("no EGL or OSMesa here: the one-line message was checked instead")
@@ -154,7 +162,7 @@ def test_render_trial(tiny_project: Path):
     assert "largest deviation from the recorded base path 0.0000 m" in result.stdout
     from PIL import Image
 
-    with Image.open(tiny_project / "trial.gif") as gif:
+    with Image.open(walked_project / "trial.gif") as gif:
         assert gif.n_frames >= 5 and gif.size == (160, 120)
 
 
@@ -211,14 +219,11 @@ def test_sigterm_stops_the_workers_keeps_complete_files_and_says_so(tiny_project
 
 
 def test_a_dask_cluster_writes_the_same_bytes_as_the_local_pool(tiny_project: Path,
-                                                                 tmp_path: Path):
-    import shutil
-
+                                                                 walked_project: Path):
     from distributed import LocalCluster
 
-    local = tmp_path / "local"
-    shutil.copytree(tiny_project, local)
-    assert run_module("quadtrav.rollouts", "rollouts.workers=1", cwd=local).returncode == 0
+    local = walked_project  # the local pool's files: the stage as configured, one process
+    assert OmegaConf.load(local / "params.yaml").rollouts.workers == 1
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
         result = run_module("quadtrav.rollouts", cwd=tiny_project,
