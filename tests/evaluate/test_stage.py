@@ -20,7 +20,6 @@ from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
 from quadtrav import tracking
-from quadtrav.ablation import stage as ablation_stage
 from quadtrav.dataset.records import PatchSet
 from quadtrav.errors import QuadtravError
 from quadtrav.evaluate import compare
@@ -31,7 +30,6 @@ from quadtrav.evaluate.metrics import classification_metrics
 from quadtrav.heightmap import Heightmap
 from quadtrav.maps import stage as map_stage
 from quadtrav.maps.format import TraversabilityMap, headings_of
-from quadtrav.train import stage as train_stage
 from quadtrav.train.checkpoint import read_checkpoint, save_checkpoint
 from quadtrav.train.model import build_cnn
 from tests.conftest import assert_one_line_error, run_module
@@ -101,30 +99,6 @@ def heightmap(name: str, seed: int) -> Heightmap:
     if name.startswith("steps"):
         heights[:, 30:] += 0.3
     return Heightmap(heights, 0.05, meta={"name": name})
-
-
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory: pytest.TempPathFactory, isolated_mlflow: str) -> Path:
-    """The tiny project with both headline models and every ablation cell trained, and the
-    evaluate stage run once (its results in ``evaluate_results.json``)."""
-    root = tmp_path_factory.mktemp("evaluate") / "project"
-    data = root / "data" / "datasets"
-    data.mkdir(parents=True)
-    (root / "params.yaml").write_text(params_yaml())
-    for name, n, seed in (("train12", 300, 1), ("train60", 400, 2), ("val", 200, 3)):
-        synthetic_set(n, seed=seed, patch=PATCH, name=name).save(data / f"{name}.npz")
-    make_test_set().save(data / "test.npz")
-    for i, name in enumerate(MAPPED):
-        heightmap(name, i).save(root / "data" / "terrains" / "test" / f"{name}.npz")
-    with pytest.MonkeyPatch.context() as patch:
-        patch.chdir(root)
-        for model in ("baseline", "improved"):
-            train_stage.run(model)
-        for cell in CELLS:
-            ablation_stage.run([cell])
-        results = evaluate_stage.run()
-    (root / "evaluate_results.json").write_text(json.dumps(results))
-    return root
 
 
 @pytest.fixture

@@ -19,7 +19,7 @@ from tests.conftest import edited_package
 
 from .test_heightmap_eval import FAST, invoke
 from .test_heightmap_eval import project as heightmap_project  # noqa: F401
-from .test_stage import CELLS, MAPPED, SEEDS, project, trained  # noqa: F401
+from .test_stage import CELLS, MAPPED, SEEDS, project  # noqa: F401
 
 UNRELATED = "navigate/dwa.py"
 """A module none of these commands imports: editing it must rerun nothing."""
