@@ -257,17 +257,25 @@ def test_train_run_read_back_through_the_rest_api(mlflow_server: Server, train_p
     assert none.get("runs", []) == []
 
 
-def test_quadtrav_ui_serves_the_store_from_its_own_interpreter_without_the_venv_on_path(
-        tmp_path: Path):
+@pytest.fixture(scope="module")
+def quadtrav_ui(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Server, str]]:
     """``.venv/bin/quadtrav ui`` run as installed, the environment not activated (no venv on
-    PATH): it starts MLflow from the interpreter it runs on, on this workspace's store, and
-    prints the experiment's runs table (``.../runs``; the bare experiment address opens
-    MLflow's GenAI landing page instead)."""
-    workspace = tmp_path / "workspace"
+    PATH), on a workspace whose store holds one finished run; the server and the address
+    the command printed. One server for the tests below: each start is seconds of CPU."""
+    from mlflow.tracking import MlflowClient
+
+    root = tmp_path_factory.mktemp("ui")
+    workspace = root / "workspace"
     workspace.mkdir()
     (workspace / "dvc.yaml").write_text("stages: {}\n")  # what makes it a workspace
-    log = tmp_path / "ui.log"
-    port = free_port()
+    # a client of its own: the process-wide mlflow.set_tracking_uri would also point every
+    # later test's child processes at this store (it writes $MLFLOW_TRACKING_URI)
+    client = MlflowClient(f"sqlite:///{workspace / 'mlflow.db'}")
+    run = client.create_run(client.create_experiment(tracking.DEFAULT_EXPERIMENT),
+                            run_name="browser-check-run")
+    client.log_metric(run.info.run_id, "best_val_acc", 0.5)
+    client.set_terminated(run.info.run_id)
+    log, port = root / "ui.log", free_port()
     url = f"http://127.0.0.1:{port}"
     env = {key: value for key, value in os.environ.items()
            if not key.startswith(("MLFLOW_", "VIRTUAL_ENV"))}
@@ -276,15 +284,24 @@ def test_quadtrav_ui_serves_the_store_from_its_own_interpreter_without_the_venv_
     proc = spawn(command, workspace, env, log)
     try:
         wait_for_health(proc, url, log, "quadtrav ui")
-        server = Server(url, tmp_path, log)
-        found = server.api("/api/2.0/mlflow/experiments/get-by-name",
-                           {"experiment_name": "quadtrav"})["experiment"]
-        printed = re.search(r"open (http://\S+)", log.read_text()).group(1)
-        assert printed == f"{url}/#/experiments/{found['experiment_id']}/runs"
-        assert (workspace / "mlflow.db").is_file()
-        assert b"<html" in server.request("/").lower()
+        yield Server(url, root, log), re.search(r"open (http://\S+)", log.read_text()).group(1)
     finally:
         stop_group(proc)
+
+
+def test_quadtrav_ui_serves_the_store_from_its_own_interpreter_without_the_venv_on_path(
+        quadtrav_ui: tuple[Server, str]):
+    """It starts MLflow from the interpreter it runs on, on this workspace's store (its run
+    is there), and prints the experiment's runs table (``.../runs``; the bare experiment
+    address opens MLflow's GenAI landing page instead)."""
+    server, printed = quadtrav_ui
+    found = server.api("/api/2.0/mlflow/experiments/get-by-name",
+                       {"experiment_name": tracking.DEFAULT_EXPERIMENT})["experiment"]
+    assert printed == f"{server.url}/#/experiments/{found['experiment_id']}/runs"
+    runs = server.api("/api/2.0/mlflow/runs/search", body={
+        "experiment_ids": [found["experiment_id"]]})["runs"]
+    assert [r["info"]["run_name"] for r in runs] == ["browser-check-run"]
+    assert b"<html" in server.request("/").lower()
 
 
 BROWSER = next(filter(None, map(shutil.which, ("chromium", "chromium-browser",
@@ -305,31 +322,11 @@ def rendered_dom(url: str, profile: Path) -> str:
 @pytest.mark.skipif(BROWSER is None, reason="no Chromium on PATH (Debian: apt-get install "
                                             "chromium); the address is checked in a real "
                                             "browser only where one is installed")
-def test_the_address_quadtrav_ui_prints_opens_the_runs_table_in_a_browser(tmp_path: Path):
+def test_the_address_quadtrav_ui_prints_opens_the_runs_table_in_a_browser(
+        quadtrav_ui: tuple[Server, str], tmp_path: Path):
     """In a real browser (headless Chromium, a fresh profile) the printed address shows the
     experiment's runs table with the store's run, not MLflow's GenAI landing page."""
-    from mlflow.tracking import MlflowClient
-
-    workspace = tmp_path / "workspace"
-    workspace.mkdir()
-    (workspace / "dvc.yaml").write_text("stages: {}\n")
-    # a client of its own: the process-wide mlflow.set_tracking_uri would also point every
-    # later test's child processes at this store (it writes $MLFLOW_TRACKING_URI)
-    client = MlflowClient(f"sqlite:///{workspace / 'mlflow.db'}")
-    run = client.create_run(client.create_experiment(tracking.DEFAULT_EXPERIMENT),
-                            run_name="browser-check-run")
-    client.log_metric(run.info.run_id, "best_val_acc", 0.5)
-    client.set_terminated(run.info.run_id)
-    log, port = tmp_path / "ui.log", free_port()
-    env = {key: value for key, value in os.environ.items() if not key.startswith("MLFLOW_")}
-    env["MLFLOW_SERVER_ENABLE_JOB_EXECUTION"] = "false"
-    proc = spawn([sys.executable, "-m", "quadtrav.cli", "ui", "--port", str(port)],
-                 workspace, env, log)
-    try:
-        wait_for_health(proc, f"http://127.0.0.1:{port}", log, "quadtrav ui")
-        printed = re.search(r"open (http://\S+)", log.read_text()).group(1)
-        page = rendered_dom(printed, tmp_path / "profile")
-        assert "Training runs" in page and "browser-check-run" in page, page[-3000:]
-        assert "Send your first trace" not in page
-    finally:
-        stop_group(proc)
+    _, printed = quadtrav_ui
+    page = rendered_dom(printed, tmp_path / "profile")
+    assert "Training runs" in page and "browser-check-run" in page, page[-3000:]
+    assert "Send your first trace" not in page
