@@ -30,6 +30,12 @@ def pytest_configure(config: pytest.Config) -> None:
         os.sched_setaffinity(0, cores[int(worker[2:]) % count::count])
 
 
+def declared_timeout(item: pytest.Item) -> float:
+    """The time-out a test declares with ``@pytest.mark.timeout(s)``; 0 where it declares none."""
+    marker = item.get_closest_marker("timeout")
+    return float(marker.args[0]) if marker is not None and marker.args else 0.0
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """The test files that declare the longest time-out run first, the rest in their order.
     ``make test`` runs files side by side (pytest-xdist, ``--dist loadfile`` in collection
@@ -37,9 +43,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     start last and run alone at the end."""
     longest: dict[Path, float] = {}
     for item in items:
-        marker = item.get_closest_marker("timeout")
-        declared = float(marker.args[0]) if marker is not None and marker.args else 0.0
-        longest[item.path] = max(longest.get(item.path, 0.0), declared)
+        longest[item.path] = max(longest.get(item.path, 0.0), declared_timeout(item))
     items.sort(key=lambda item: -longest[item.path])  # stable: each file's tests in order
 
 

@@ -4,14 +4,7 @@ end-to-end pipeline test starts at once rather than last (tests/conftest.py)."""
 
 from __future__ import annotations
 
-import pytest
-
-from .conftest import ROOT
-
-
-def declared_timeout(item: pytest.Item) -> float:
-    marker = item.get_closest_marker("timeout")
-    return float(marker.args[0]) if marker is not None and marker.args else 0.0
+from .conftest import ROOT, declared_timeout
 
 
 def test_files_declaring_the_longest_time_out_come_first_each_file_whole(request):
