@@ -124,6 +124,7 @@ rollouts:
   trials_per_map: 24
   simulated_s_per_map: 480.0
   max_trials_per_map: 400
+  set_budget: {}
   repeats: 3
   jitter_m: 0.02
   jitter_deg: 2.0

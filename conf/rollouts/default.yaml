@@ -12,6 +12,7 @@ sets: [train60, train12, val, test]   # a map in several sets is simulated once
 trials_per_map: 24
 simulated_s_per_map: 480.0
 max_trials_per_map: 400
+set_budget: {}      # a set's share of the two budgets above (1 if not named): docs/development.md
 repeats: 3          # each seeded start walked this many times (trials share it in turn),
 jitter_m: 0.02      # each from the start offset by up to this in x and y,
 jitter_deg: 2.0     # up to this in heading, and at a seeded random gait phase

@@ -232,3 +232,27 @@ def test_a_dask_cluster_writes_the_same_bytes_as_the_local_pool(tiny_project: Pa
     assert f"to walk on {cluster.scheduler_address}" in result.stdout
     assert rollout_bytes(tiny_project) == rollout_bytes(local)
     assert len(rollout_bytes(local)) == 8
+
+
+def test_a_sets_share_walks_that_sets_maps_again_and_no_other(walked_project: Path):
+    index = json.loads((walked_project / "data/terrains/index.json").read_text())
+    val = {Path(entry["file"]).name for entry in index["val"]}
+    before = rollout_bytes(walked_project)
+    whole = {name: TerrainRollouts.load(walked_project / "data/rollouts" / name) for name in val}
+    (walked_project / "params.yaml").write_text(tiny_params(set_budget={"val": 0.5}))
+    result = stage(walked_project)
+    assert f"{8 - len(val)} already done, {len(val)} to walk" in result.stdout, result.stderr
+    after = rollout_bytes(walked_project)
+    assert {n for n in before if after[n] != before[n]} == val
+    for name in val:  # the same trials, fewer of them: a prefix of the full budget's walk
+        cut = TerrainRollouts.load(walked_project / "data/rollouts" / name)
+        assert cut.meta["simulated_s"] >= 4.5 and cut.n_trials >= 3
+        assert cut.n_trials <= whole[name].n_trials
+        np.testing.assert_array_equal(cut.end_time, whole[name].end_time[:cut.n_trials])
+        np.testing.assert_array_equal(cut.pose, whole[name].pose[whole[name].trial < cut.n_trials])
+
+
+def test_a_share_of_an_unwalked_set_is_named(tiny_project: Path):
+    (tiny_project / "params.yaml").write_text(tiny_params(set_budget={"trian60": 0.5}))
+    assert_one_line_error(stage(tiny_project), "rollouts.set_budget.trian60",
+                          "no such set among rollouts.sets")

@@ -49,9 +49,16 @@ from quadtrav.errors import QuadtravError
 from quadtrav.figures import save_png
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.robot import RobotConfig
-from quadtrav.rollouts.config import RolloutsConfig
+from quadtrav.rollouts.config import RolloutsConfig, budget_for
 from quadtrav.rollouts.records import TerrainRollouts
-from quadtrav.rollouts.stage import code_hash, config_hash, robot_config, terrains_of, walked_with
+from quadtrav.rollouts.stage import (
+    code_hash,
+    config_hash,
+    robot_config,
+    terrains_of,
+    walk_configs,
+    walked_with,
+)
 
 TERRAIN_DIR = Path("data/terrains")
 ROLLOUT_DIR = Path("data/rollouts")
@@ -186,16 +193,17 @@ def by_samples(per_family: dict[str, dict], parts: list[dict]) -> float | None:
 
 
 def check_walked_as_configured(files: dict[str, Path], rollout_dir: Path, robot: RobotConfig,
-                               rollouts: RolloutsConfig) -> None:
+                               walks: dict[str, RolloutsConfig]) -> None:
     """Every rollout file must have been walked from what params.yaml and src/ give now: its
     heightmap, the robot and rollouts settings, the rollouts code (the hash the rollouts
-    stage keys its resume on, :func:`~quadtrav.rollouts.stage.config_hash`). The flat-ground
+    stage keys its resume on, :func:`~quadtrav.rollouts.stage.config_hash`, over each map's
+    own walk config in ``walks``, :func:`~quadtrav.rollouts.stage.walk_configs`). The flat-ground
     yardstick is walked here from today's settings, so labels of trials walked otherwise
     would compare unlike with unlike."""
     code = code_hash()
     for name, heightmap_file in files.items():
         rollout_file = rollout_dir / f"{name}{SUFFIX}"
-        if walked_with(rollout_file) != config_hash(heightmap_file, robot, rollouts, code):
+        if walked_with(rollout_file) != config_hash(heightmap_file, robot, walks[name], code):
             raise QuadtravError(rollout_file, "walked from another heightmap, robot or "
                                 "rollouts settings or code than params.yaml and src/ give now "
                                 "(run `dvc repro rollouts`)")
@@ -220,7 +228,10 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
         if not (rollout_dir / f"{name}{SUFFIX}").is_file():
             raise QuadtravError(rollout_dir / f"{name}{SUFFIX}",
                                 "no such rollout file (run the rollouts stage first)")
-    check_walked_as_configured(files, rollout_dir, robot, rollouts_cfg)
+    walked, _ = terrains_of(rollouts_cfg.sets, terrain_dir)
+    walks = walk_configs(rollouts_cfg, walked, params)
+    check_walked_as_configured(files, rollout_dir, robot,
+                               {name: walks.get(name, budget_for(rollouts_cfg)) for name in files})
 
     started = time.perf_counter()
     walk = flat_walk(robot, rollouts_cfg, cfg.calibration)

@@ -80,7 +80,7 @@ from quadtrav.evaluate.stage import EVAL_DIR, HEADLINE, MODELS_DIR, _round, eval
 from quadtrav.heightmap import Heightmap
 from quadtrav.progress import GrowingBar
 from quadtrav.robot import RobotConfig
-from quadtrav.rollouts.config import RolloutsConfig
+from quadtrav.rollouts.config import RolloutsConfig, budget_for
 from quadtrav.rollouts.records import TerrainRollouts
 from quadtrav.rollouts.stage import code_hash, config_hash, is_done, robot_config
 from quadtrav.rollouts.trials import walk_terrain
@@ -138,7 +138,8 @@ def load_setup(params: Path, overrides: Sequence[str], models: Sequence[str] | N
     if dataset.balance not in ("none", "undersample"):
         raise QuadtravError(f"{params}: dataset.balance", "must be 'none' or 'undersample'")
     return Setup(params=params, robot=robot_config(loaded, params),
-                 rollouts=section(loaded, "rollouts", RolloutsConfig, params),
+                 # a heightmap of one's own is in no set: the full budget, no set's share
+                 rollouts=budget_for(section(loaded, "rollouts", RolloutsConfig, params)),
                  dataset=dataset, evaluate=evaluate_config(loaded, params),
                  code=code_hash("quadtrav.evaluate.heightmap_eval"))
 

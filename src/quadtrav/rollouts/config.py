@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 
 @dataclass
@@ -30,6 +30,10 @@ class RolloutsConfig:
     where the robot falls within seconds yields about as much data as an easy one."""
     max_trials_per_map: int = 400
     """But never more trials than this on one map."""
+    set_budget: dict[str, float] = field(default_factory=dict)
+    """A set's share of ``trials_per_map`` and ``simulated_s_per_map`` (1 for a set not
+    named): a map walks at the largest share of its sets. A map's trials are kept in index
+    order until the budget is met, so a smaller share keeps a prefix of the same trials."""
     repeats: int = 1
     """Each start is walked this many times in a row (trials ``R s .. R s + R - 1`` share
     start ``s``), every time from the start jittered within ``jitter_m`` / ``jitter_deg``
@@ -55,3 +59,15 @@ class RolloutsConfig:
     workers: int = 0
     """Processes; 0 means one per available core."""
     end: EndConfig = field(default_factory=EndConfig)
+
+
+def budget_for(cfg: RolloutsConfig, sets: list[str] | tuple[str, ...] = ()) -> RolloutsConfig:
+    """The config a map of ``sets`` is walked with: the largest share of its sets applied
+    to the trial minimum (whole groups of repeats, at least one) and to the simulated time,
+    and no shares left, so a map's walk and its hash depend only on its own budget."""
+    share = max((cfg.set_budget.get(s, 1.0) for s in sets), default=1.0)
+    if share == 1.0:
+        return replace(cfg, set_budget={})
+    groups = max(1, round(cfg.trials_per_map * share / cfg.repeats))
+    return replace(cfg, set_budget={}, trials_per_map=groups * cfg.repeats,
+                   simulated_s_per_map=round(cfg.simulated_s_per_map * share, 6))

@@ -40,7 +40,7 @@ from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.npz import load_npz
 from quadtrav.parallel import Interrupted, available_cores, run_jobs, scheduler_address
 from quadtrav.robot import RobotConfig
-from quadtrav.rollouts.config import RolloutsConfig
+from quadtrav.rollouts.config import RolloutsConfig, budget_for
 from quadtrav.rollouts.figure import end_reasons_figure, trajectories_figure
 from quadtrav.rollouts.records import END_REASONS, TerrainRollouts
 from quadtrav.rollouts.trials import walk_terrain
@@ -71,10 +71,11 @@ def code_hash(entry: str = STAGE_MODULE) -> str:
 def config_hash(heightmap_file: Path, robot: RobotConfig, cfg: RolloutsConfig,
                 code: str) -> str:
     """Hash of everything a terrain's trajectories depend on: the heightmap's bytes, the
-    robot and rollout config, and ``code`` (:func:`code_hash`). Not the worker count, the
-    sets or the batch size: a trial's trajectory is bitwise the same in any batch (tested)."""
+    robot and the map's own rollout config (:func:`walk_configs`), and ``code``
+    (:func:`code_hash`). Not the worker count, the sets, the other sets' budgets or the batch
+    size: a trial's trajectory is bitwise the same in any batch (tested)."""
     rollout = asdict(cfg)
-    for key in ("workers", "sets", "batch_size"):
+    for key in ("workers", "sets", "batch_size", "set_budget"):
         rollout.pop(key)
     return fingerprint({"heightmap": file_sha256(heightmap_file), "robot": robot.to_dict(),
                         "rollouts": rollout, "code": code})
@@ -97,6 +98,24 @@ def terrains_of(sets: list[str], terrain_dir: Path) -> tuple[dict[str, list[str]
         for entry in index[set_name]:
             files.setdefault(entry["name"], terrain_dir / entry["file"])
     return members, files
+
+
+def walk_configs(cfg: RolloutsConfig, members: dict[str, list[str]],
+                 where: Path | str = "params.yaml") -> dict[str, RolloutsConfig]:
+    """Each map's walk config: :func:`~quadtrav.rollouts.config.budget_for` over the sets
+    the map is in. A share of a set that is not walked, or not above 0, is one error."""
+    for set_name, share in cfg.set_budget.items():
+        if set_name not in members:
+            raise QuadtravError(f"{where}: rollouts.set_budget.{set_name}",
+                                f"no such set among rollouts.sets ({', '.join(members)})")
+        if not share > 0:
+            raise QuadtravError(f"{where}: rollouts.set_budget.{set_name}",
+                                f"must be above 0, got {share}")
+    sets_of: dict[str, list[str]] = {}
+    for set_name, names in members.items():
+        for name in names:
+            sets_of.setdefault(name, []).append(set_name)
+    return {name: budget_for(cfg, sets) for name, sets in sets_of.items()}
 
 
 def heightmap_file_of(meta: dict, terrain_dir: Path = TERRAIN_DIR) -> Path:
@@ -185,12 +204,13 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
                             f"rollouts.max_trials_per_map ({cfg.max_trials_per_map}), "
                             f"got {cfg.repeats}")
     members, files = terrains_of(cfg.sets, terrain_dir)
+    walks = walk_configs(cfg, members, params)
     for heightmap_file in files.values():
         Heightmap.load(heightmap_file)  # fail fast, before any simulation, on a bad map
 
     out_dir.mkdir(parents=True, exist_ok=True)
     code = code_hash()
-    digests = {name: config_hash(path, robot, cfg, code) for name, path in files.items()}
+    digests = {name: config_hash(path, robot, walks[name], code) for name, path in files.items()}
     for stale in out_dir.glob(f"*{SUFFIX}"):
         if stale.stem not in files:
             stale.unlink()
@@ -208,7 +228,7 @@ def run(params: Path, overrides: list[str], terrain_dir: Path = TERRAIN_DIR,
     if todo:
         # absolute paths: a cluster's workers run elsewhere (on a filesystem they share)
         jobs = [(name, files[name].resolve(), (out_dir / f"{name}{SUFFIX}").resolve(),
-                 robot.to_dict(), asdict(cfg), digests[name]) for name in todo]
+                 robot.to_dict(), asdict(walks[name]), digests[name]) for name in todo]
         simulated = 0.0
         try:
             with tqdm(total=len(jobs), unit="terrain", desc="rollouts") as bar:
