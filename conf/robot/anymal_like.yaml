@@ -109,3 +109,4 @@ perception:
   edge_step_m: 0.04                # m, a local height range above this is an edge
   edge_radius_m: 0.06              # m, how close to an edge a foot may land
   noise_m: 0.0                     # m, std of the height noise on the perceived map
+  foot_normals: true               # each foot's friction cone about the map's normal under it

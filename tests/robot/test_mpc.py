@@ -110,3 +110,30 @@ def test_a_standing_robot_plans_no_lift_off_and_a_walking_one_does():
     assert stance[1, 0].all()  # the first step is the feet loaded now
     lifts = ~stance[1].all(axis=0)
     np.testing.assert_array_equal(lifts, [True, False, False, True])  # the pair at phase 0
+
+
+def test_each_feet_cone_is_about_its_own_normal():
+    """Per-foot normals: the same normal for every foot plans the same forces as the one
+    shared normal; a foot on a plane tilted 20 degrees about y pushes within the cone about
+    that plane's normal, at its edge when the push asks for more than it allows."""
+    x0, ref, feet, stance, normal = at_rest(horizon=3)
+    ref[:, :, 9] = 2.0  # a hard forward push: every foot at the edge of its cone
+    controller = mpc(horizon=3)
+    shared, _ = controller.forces(x0, ref, feet, stance, normal, mu=0.3)
+    each, _ = controller.forces(x0, ref, feet, stance, np.repeat(normal[:, None], 4, 1), mu=0.3)
+    np.testing.assert_array_equal(each, shared)
+
+    tilt = np.radians(20.0)
+    tilted = np.array([-np.sin(tilt), 0.0, np.cos(tilt)])  # a plane rising along +x
+    per_foot = np.repeat(normal[:, None], 4, 1)
+    per_foot[0, 0] = tilted
+    forces, failed = controller.forces(x0, ref, feet, stance, per_foot, mu=0.3)
+    assert not failed.any()
+    rows = ConvexMpc._cone_rows(per_foot, 0.3)  # (1, 4, 5, 3)
+    np.testing.assert_allclose(rows[0, 0, 0], tilted)
+    np.testing.assert_allclose(rows[0, 0, 1:] @ tilted, -0.3, atol=1e-12)  # t1, t2 _|_ n
+    f = forces[0, 0]
+    along = f - (f @ tilted) * tilted
+    assert f @ tilted > 0
+    assert np.linalg.norm(along) == pytest.approx(0.3 * (f @ tilted), rel=1e-4)
+    assert not np.allclose(f, shared[0, 0])  # a different cone: a different force

@@ -171,3 +171,29 @@ def test_the_body_heads_up_a_step_with_the_feet(perceptive):
     ctl._touchdown(td)
     np.testing.assert_allclose(ctl._support(), [[0.2 + rf, rf, rf, 0.2 + rf]], atol=1e-6)
     assert TrotController._support(ctl) is ctl.ground  # the blind trot: the last stance
+
+
+def test_the_friction_cones_are_about_the_maps_normal_under_each_foot(perceptive):
+    """On a plane rising 15 degrees along x, every foot's cone normal is the plane's normal
+    seen from the robot's heading frame; without foot_normals it is the slope estimate's."""
+    rise = np.tan(np.radians(15.0))
+    xs = np.arange(61) * RES
+    heights = np.tile(rise * xs, (41, 1))
+    model = build_model(perceptive, heights, RES)
+    batch = RobotBatch(perceptive, [model] * 2)
+    batch.place(np.array([[1.5, 1.0, 0.0], [1.5, 1.0, 0.6]]))  # headings 0 and 0.6 rad
+    run(batch, 0.0, 0.0, 3)
+    ctl = batch.controller
+    estimated = np.tile([0.0, 0.0, 1.0], (2, 1))
+    got = ctl._cone_normals(np.arange(2), estimated)
+    plane = np.array([-rise, 0.0, 1.0]) / np.hypot(rise, 1.0)
+    for k, yaw in enumerate(np.arctan2(ctl.rz_t[:, 0, 1], ctl.rz_t[:, 0, 0])):
+        c, s = np.cos(yaw), np.sin(yaw)
+        in_h = np.array([c * plane[0] + s * plane[1], -s * plane[0] + c * plane[1], plane[2]])
+        np.testing.assert_allclose(got[k], np.tile(in_h, (4, 1)), atol=1e-6)  # float32 hfield
+    np.testing.assert_allclose(ctl._cone_normals(np.array([1]), estimated[1:]),
+                               got[1:], atol=1e-12)  # a subset reads its own rows
+    off = dataclasses.replace(perceptive, perception=dataclasses.replace(
+        perceptive.perception, foot_normals=False))
+    blind_cones = RobotBatch(off, [model] * 2).controller
+    assert blind_cones._cone_normals(np.arange(2), estimated) is estimated

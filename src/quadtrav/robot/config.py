@@ -134,6 +134,7 @@ class PerceptionParams:
     edge_step_m: float
     edge_radius_m: float
     noise_m: float
+    foot_normals: bool
 
 
 @dataclass(frozen=True)

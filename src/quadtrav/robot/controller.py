@@ -278,6 +278,7 @@ class TrotController:
         self.swinging |= lift
         self.stumbled &= ~lift
         feet_w = state.base_pos[:, None, :] + np.einsum("kji,klj->kli", rz_t, p_h)
+        self.feet_w, self.rz_t = feet_w, rz_t  # this tick's, for the terrain a subclass reads
         self.p_liftoff[lift] = feet_w[lift]
         lo, hi = g.stumble_window
         self.stumbled |= self.swinging & contact & (s >= lo) & (s < hi)
@@ -408,12 +409,18 @@ class TrotController:
         td[..., 0] += (0.5 * self.t_stance * v_cmd)[:, None]
         td[..., 2] = self._support()[r] - zb[:, None]
         feet = np.where(holding[..., None], p_h[:, None], td[:, None]) - com[:, :, None, :]
-        normal = _roll_pitch_mat(self.slope[r, 0], self.slope[r, 1])[..., :, 2]
+        estimated = _roll_pitch_mat(self.slope[r, 0], self.slope[r, 1])[..., :, 2]
+        normal = self._cone_normals(r, estimated)
         forces, failed = self.mpc.forces(x0, ref[:, 1:], feet, stance, normal, g.friction_coef)
         self.mpc_solves[r] += 1
         self.mpc_failures[r] += failed
         forces[failed] = self.mpc_force[r[failed]]
         return forces
+
+    def _cone_normals(self, r: np.ndarray, estimated: np.ndarray) -> np.ndarray:
+        """The ground normal(s) in H the stance QP's friction cones of robots ``r`` are built
+        around: blind, the one normal (k, 3) of the slope estimate, ``estimated``."""
+        return estimated
 
     def _swing_targets(self, p_h, r_rp, rz_t, s, vel, v_cmd, w_cmd, base_pos):
         """Swing foot targets in H; the path is planned in world coordinates so the foot

@@ -88,8 +88,9 @@ class ConvexMpc:
 
         ``x0`` (K, 13) is the state now, ``x_ref`` (K, N, 13) the reference of x_1..x_N,
         ``feet`` (K, N, 4, 3) each foot relative to the predicted centre of mass at each step,
-        ``stance`` (K, N, 4) which feet carry load at each step, and ``normal`` (K, 3) the
-        ground normal the friction cones are built around. A robot with no foot in stance
+        ``stance`` (K, N, 4) which feet carry load at each step, and ``normal`` the ground
+        normal the friction cones are built around: (K, 3), one for all feet, or (K, 4, 3),
+        each foot's own (its cone at every step of the horizon). A robot with no foot in stance
         at the first step, or whose QP fails, gets zero force and is flagged only in the
         latter case.
         """
@@ -106,7 +107,9 @@ class ConvexMpc:
         free = (self.a_powers[None] @ x0[:, None, :, None]).reshape(k_robots, n * NX)
         err = free - x_ref.reshape(k_robots, n * NX)
         w = self.state_weights
-        cones = self._cone_rows(normal, mu).reshape(k_robots, -1)
+        per_foot = normal.ndim == 3
+        cones = self._cone_rows(normal, mu)
+        cones = cones.reshape(k_robots, 4, -1) if per_foot else cones.reshape(k_robots, -1)
         out = np.zeros((k_robots, 4, 3))
         failed = np.zeros(k_robots, bool)
         for r in range(k_robots):
@@ -119,7 +122,8 @@ class ConvexMpc:
             h = weighted_t @ columns
             h[np.diag_indices_from(h)] += p.force_weight
             a, upper, lower = self._constraints(len(legs))
-            a[self._block_rows[len(legs)]] = np.tile(cones[r], len(legs))
+            a[self._block_rows[len(legs)]] = (cones[r][legs % 4].reshape(-1) if per_foot
+                                              else np.tile(cones[r], len(legs)))
             x, _, flag, _ = daqp.solve(h, weighted_t @ err[r], a, upper, lower,
                                        self._sense[len(legs)])
             if flag not in _DAQP_OPTIMAL:
@@ -145,11 +149,11 @@ class ConvexMpc:
 
     @staticmethod
     def _cone_rows(normal: np.ndarray, mu: float) -> np.ndarray:
-        """(K, 5, 3): the normal force, then t1 - mu n, -t1 - mu n, t2 - mu n, -t2 - mu n
-        (each of the last four <= 0) for a pyramid cone around ``normal``."""
+        """(..., 5, 3) for normals (..., 3): the normal force, then t1 - mu n, -t1 - mu n,
+        t2 - mu n, -t2 - mu n (each of the last four <= 0) for a pyramid cone around each."""
         n = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
         ref = np.broadcast_to([0.0, 1.0, 0.0], n.shape)
         t1 = np.cross(ref, n)
         t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
         t2 = np.cross(n, t1)
-        return np.stack([n, t1 - mu * n, -t1 - mu * n, t2 - mu * n, -t2 - mu * n], axis=1)
+        return np.stack([n, t1 - mu * n, -t1 - mu * n, t2 - mu * n, -t2 - mu * n], axis=-2)

@@ -12,6 +12,10 @@ robot walks on (:class:`~quadtrav.robot.terrain_view.TerrainView`).
 - **Swing over what is there.** The apex clears the highest terrain on the straight
   segment from lift-off to touch-down (``swing_samples`` points) by ``clearance_m``, and is
   never lower than the blind trot's.
+- **Contacts where they are.** With ``perception.foot_normals``, each foot's friction cone
+  in the stance QP is built about the map's surface normal under that foot (where it
+  stands, or where a swinging foot will land), not about the one normal of the slope
+  estimate from the stance feet.
 - **A body that follows the footholds.** The body height, the ground roll and pitch it
   adopts and the MPC's landing feet follow each swinging foot's planned foothold height,
   not the height that foot last stood on, so the body rises onto a step as the feet head
@@ -36,11 +40,12 @@ from .terrain_view import FootholdCost, TerrainView
 class PerceptiveTrotController(TrotController):
     """:class:`TrotController` whose swing reads the terrain (see the module docstring)."""
 
-    state_fields = (*STATE_FIELDS, "landing")
+    state_fields = (*STATE_FIELDS, "landing", "landing_xy")
 
     def __init__(self, cfg: RobotConfig, n: int, models: Sequence[mujoco.MjModel]):
         super().__init__(cfg, n)
         self.landing = np.zeros((n, 4))  # where each swing foot will land: its map height
+        self.landing_xy = np.zeros((n, 4, 2))  # and its world x, y
         p = cfg.perception
         self.view = TerrainView(models, FootholdCost(p.edge_step_m, p.edge_radius_m,
                                                      p.slope_weight, p.edge_weight,
@@ -63,12 +68,30 @@ class PerceptiveTrotController(TrotController):
         td[..., :2] = chosen
         td[..., 2] = self.view.height(chosen[..., 0], chosen[..., 1]) + self.cfg.leg.foot_radius
         self.landing = np.where(self.swinging, td[..., 2], self.landing)
+        self.landing_xy = np.where(self.swinging[..., None], chosen, self.landing_xy)
         return td
 
     def reset(self, state, mask=None, phase=None) -> None:
         super().reset(state, mask, phase)
         m = np.ones(self.n, bool) if mask is None else np.asarray(mask, bool)
         self.landing[m] = self.ground[m]
+        self.landing_xy[m] = self.p_swing_end[m][..., :2]
+
+    def _cone_normals(self, r: np.ndarray, estimated: np.ndarray) -> np.ndarray:
+        """Each foot's map normal (k, 4, 3) in H: under the foot where it stands, under its
+        planned foothold while it swings (the blind estimate without ``foot_normals``)."""
+        if not self.cfg.perception.foot_normals:
+            return estimated
+        xy = np.where(self.swinging[r][..., None], self.landing_xy[r], self.feet_w[r][..., :2])
+        world = self.view.normal(xy[..., 0], xy[..., 1]) if len(r) == self.n else \
+            self._normal_of(r, xy)
+        return np.einsum("kij,klj->kli", self.rz_t[r], world)
+
+    def _normal_of(self, r: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        """Map normals for a subset ``r`` of the batch (each robot reads its own map)."""
+        full = np.zeros((self.n, 4, 2))
+        full[r] = xy
+        return self.view.normal(full[..., 0], full[..., 1])[r]
 
     def _support(self) -> np.ndarray:
         """A swinging foot counts at the height of the foothold it will land on, so the body

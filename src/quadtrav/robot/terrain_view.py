@@ -60,11 +60,22 @@ class TerrainView:
         self.heights = np.stack(maps)
         self.resolution = float(resolution)
         self.cost = np.stack([foothold_cost(h, self.resolution, cost) for h in maps])
+        gradients = [np.gradient(h, self.resolution) for h in maps]  # (d/dy, d/dx) each
+        self.gradient_x = np.stack([gx for _, gx in gradients])
+        self.gradient_y = np.stack([gy for gy, _ in gradients])
 
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Terrain height under world points (x, y) of shape (K, ...), robot k's map for
         row k."""
         return self._bilinear(self.heights, x, y)
+
+    def normal(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Unit surface normals (K, ..., 3) in world coordinates under (x, y), from the map's
+        gradient (central differences at the vertices, bilinear between them)."""
+        gx = self._bilinear(self.gradient_x, x, y)
+        gy = self._bilinear(self.gradient_y, x, y)
+        n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+        return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
     def foothold_cost(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The cell cost (see the module docstring) under (x, y), (K, ...) as :meth:`height`."""
