@@ -168,20 +168,6 @@ def test_rollouts_walked_otherwise_than_configured_are_named(project: Path, over
     assert not (project / "data/datasets").exists()
 
 
-def test_a_sets_share_is_checked_against_each_maps_own_walk(project: Path):
-    """With a share for val, the dataset expects val's maps walked at that share and every
-    other map as before: the walks the rollouts stage made with the share pass, the ones
-    made without it are named."""
-    share = "rollouts.set_budget={val: 0.5}"
-    result = run_module("quadtrav.dataset", share, cwd=project)
-    assert_one_line_error(result, "data/rollouts/val-000-hills.npz: walked from another")
-    walked = run_module("quadtrav.rollouts", share, cwd=project)
-    assert "6 already done, 2 to walk" in walked.stdout, walked.stderr
-    result = run_module("quadtrav.dataset", share, cwd=project)
-    assert result.returncode == 0, result.stderr
-    assert PatchSet.load(project / "data/datasets/val.npz").meta["set"] == "val"
-
-
 def test_balanced_keeps_equal_classes_seeded():
     from quadtrav.dataset.stage import balanced
 

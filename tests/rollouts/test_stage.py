@@ -234,22 +234,32 @@ def test_a_dask_cluster_writes_the_same_bytes_as_the_local_pool(tiny_project: Pa
     assert len(rollout_bytes(local)) == 8
 
 
-def test_a_sets_share_walks_that_sets_maps_again_and_no_other(walked_project: Path):
+def test_a_sets_share_walks_that_sets_maps_again_and_the_dataset_reads_them(walked_project: Path):
+    """A share for val (a tenth: 0.9 s, one group of 3 trials): the dataset refuses val's walks made without it; the stage walks
+    val's maps again and no other, keeping a prefix of the same trials; the dataset then
+    reads every map as walked."""
     index = json.loads((walked_project / "data/terrains/index.json").read_text())
     val = {Path(entry["file"]).name for entry in index["val"]}
     before = rollout_bytes(walked_project)
     whole = {name: TerrainRollouts.load(walked_project / "data/rollouts" / name) for name in val}
-    (walked_project / "params.yaml").write_text(tiny_params(set_budget={"val": 0.5}))
+    (walked_project / "params.yaml").write_text(tiny_params(set_budget={"val": 0.1}))
+    refused = run_module("quadtrav.dataset", cwd=walked_project)
+    assert_one_line_error(refused, "data/rollouts/val-000-hills.npz: walked from another")
+
     result = stage(walked_project)
     assert f"{8 - len(val)} already done, {len(val)} to walk" in result.stdout, result.stderr
     after = rollout_bytes(walked_project)
     assert {n for n in before if after[n] != before[n]} == val
     for name in val:  # the same trials, fewer of them: a prefix of the full budget's walk
         cut = TerrainRollouts.load(walked_project / "data/rollouts" / name)
-        assert cut.meta["simulated_s"] >= 4.5 and cut.n_trials >= 3
+        assert cut.meta["simulated_s"] >= 0.9 and cut.n_trials >= 3
         assert cut.n_trials <= whole[name].n_trials
         np.testing.assert_array_equal(cut.end_time, whole[name].end_time[:cut.n_trials])
         np.testing.assert_array_equal(cut.pose, whole[name].pose[whole[name].trial < cut.n_trials])
+    kept = [TerrainRollouts.load(walked_project / "data/rollouts" / n).n_trials for n in val]
+    assert sum(kept) < sum(whole[n].n_trials for n in val)  # the share kept fewer trials
+    read = run_module("quadtrav.dataset", cwd=walked_project)
+    assert read.returncode == 0, read.stderr
 
 
 def test_a_share_of_an_unwalked_set_is_named(tiny_project: Path):

@@ -221,21 +221,3 @@ def test_a_sets_share_scales_the_budget_in_whole_groups_and_the_largest_share_wi
     assert budget_for(cfg, ["train12"]).trials_per_map % cfg.repeats == 0
     tiny = RolloutsConfig(trials_per_map=3, repeats=3, set_budget={"val": 0.01})
     assert budget_for(tiny, ["val"]).trials_per_map == 3  # at least one group
-
-
-def test_a_smaller_share_keeps_a_prefix_of_the_same_trials(robot):
-    rng = np.random.default_rng(3)
-    pit = Heightmap(rng.uniform(-0.2, 0.2, size=(61, 61)), 0.1)  # rubble: some trials fall
-    cfg = RolloutsConfig(**{**short(trials_per_map=4, duration_s=3.0).__dict__,
-                            "simulated_s_per_map": 12.0, "max_trials_per_map": 40,
-                            "repeats": 2, "set_budget": {"train60": 0.5}})
-    whole = walk_terrain(pit, robot, budget_for(cfg, ["val"]), map_seed=4)
-    part = walk_terrain(pit, robot, budget_for(cfg, ["train60"]), map_seed=4)
-    assert 0 < part.n_trials < whole.n_trials
-    assert part.n_trials == trials_needed(whole.end_time, budget_for(cfg, ["train60"]))
-    assert part.end_time.sum() >= 6.0
-    for key, value in part.arrays().items():
-        full = whole.arrays()[key]
-        rows = whole.trial < part.n_trials if len(full) == whole.n_samples else \
-            slice(0, part.n_trials)
-        np.testing.assert_array_equal(value, full[rows], err_msg=key)
