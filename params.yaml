@@ -306,6 +306,9 @@ robot_compare:
     perceptive-harder:
       controller: perceptive
       difficulty: [0.65, 1.0]
+    perceptive-hardest:
+      controller: perceptive
+      difficulty: [0.85, 1.0]
 arrival:
   sets: [val, test]
   lookback_s: 1.0

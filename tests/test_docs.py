@@ -201,3 +201,12 @@ def test_every_quadtrav_command_has_help_with_an_example():
         result = CliRunner().invoke(app, [name, "--help"], terminal_width=200)
         assert result.exit_code == 0, (name, result.output)
         assert "Example: quadtrav" in " ".join(result.output.split()), name
+
+
+def test_the_robot_comparisons_cost_says_when_its_run_resumed_robots():
+    from quadtrav.docs.render import robots_cost
+
+    walked = {"terrains_walked_this_run": 16}
+    kept = {"terrains_walked_this_run": 0}
+    assert robots_cost({"wall_s": 1236.0, "robots": [walked, walked]}) == "20.6 min"
+    assert robots_cost({"wall_s": 526.7, "robots": [kept, walked]}) == "8.8 min for 1 of 2 robots"

@@ -12,3 +12,6 @@ robots:
   # on the pipeline's maps ([0.5, 1]) the perceptive robot's val was 76.6% traversable
   # (the run of 2026-12-24 at e6253b6), above the range: its val maps at a harder span
   perceptive-harder: {controller: perceptive, difficulty: [0.65, 1.0]}
+  # with each foot's cone about the map normal (2026-12-25) the perceptive robot's val was
+  # 77.6% traversable on [0.5, 1] and 74.0% on [0.65, 1]: one span harder still
+  perceptive-hardest: {controller: perceptive, difficulty: [0.85, 1.0]}

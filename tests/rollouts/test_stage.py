@@ -235,9 +235,9 @@ def test_a_dask_cluster_writes_the_same_bytes_as_the_local_pool(tiny_project: Pa
 
 
 def test_a_sets_share_walks_that_sets_maps_again_and_the_dataset_reads_them(walked_project: Path):
-    """A share for val (a tenth: 0.9 s, one group of 3 trials): the dataset refuses val's walks made without it; the stage walks
-    val's maps again and no other, keeping a prefix of the same trials; the dataset then
-    reads every map as walked."""
+    """A share for val (a tenth: 0.9 s, one group of 3 trials): the dataset refuses val's
+    walks made without it; the stage walks val's maps again and no other, keeping a prefix
+    of the same trials; the dataset then reads every map as walked."""
     index = json.loads((walked_project / "data/terrains/index.json").read_text())
     val = {Path(entry["file"]).name for entry in index["val"]}
     before = rollout_bytes(walked_project)

@@ -237,8 +237,18 @@ def profiles(reports: Reports) -> str:
              f"{scaling['commit'][:7]} |",
              "| the robots on val | `dvc repro --single-item "
              "profiles/robot_compare/dvc.yaml` | `reports/robot_compare/` | "
-             f"{_minutes(robots['wall_s'])} |"]
+             f"{robots_cost(robots)} |"]
     return "\n".join(lines)
+
+
+def robots_cost(comparison: dict) -> str:
+    """The robot comparison's wall time, and how many robots that run only resumed (their
+    walks kept from an earlier run, so the time is not the profile's cost from scratch)."""
+    cost = _minutes(comparison["wall_s"])
+    resumed = sum(not r["terrains_walked_this_run"] for r in comparison["robots"])
+    if resumed:
+        cost += f" for {len(comparison['robots']) - resumed} of {len(comparison['robots'])} robots"
+    return cost
 
 
 def untimed_stages(reports: Reports, rows: list[Any]) -> list[str]:
