@@ -22,7 +22,9 @@ def project(tiny_rollouts: Path, tmp_path: Path) -> Path:
 
 
 SHORT_CALIBRATION = ("dataset.calibration.robots=2", "dataset.calibration.duration_s=4.0")
-HARDER = ("robot_compare.robots.perceptive-harder.difficulty=[0.9,1.0]",)  # tiny: [0.8, 1]
+# the robots of the default config but one span less (tiny maps: [0.8, 1]; a harder span)
+HARDER = ("robot_compare.robots={blind: {controller: blind}, perceptive: {controller: "
+          "perceptive}, perceptive-harder: {controller: perceptive, difficulty: [0.9, 1.0]}}",)
 
 
 def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(project):
