@@ -82,16 +82,10 @@ class PerceptiveTrotController(TrotController):
         planned foothold while it swings (the blind estimate without ``foot_normals``)."""
         if not self.cfg.perception.foot_normals:
             return estimated
-        xy = np.where(self.swinging[r][..., None], self.landing_xy[r], self.feet_w[r][..., :2])
-        world = self.view.normal(xy[..., 0], xy[..., 1]) if len(r) == self.n else \
-            self._normal_of(r, xy)
+        # every robot's lookup (each row reads its own map), then the rows of ``r``
+        xy = np.where(self.swinging[..., None], self.landing_xy, self.feet_w[..., :2])
+        world = self.view.normal(xy[..., 0], xy[..., 1])[r]
         return np.einsum("kij,klj->kli", self.rz_t[r], world)
-
-    def _normal_of(self, r: np.ndarray, xy: np.ndarray) -> np.ndarray:
-        """Map normals for a subset ``r`` of the batch (each robot reads its own map)."""
-        full = np.zeros((self.n, 4, 2))
-        full[r] = xy
-        return self.view.normal(full[..., 0], full[..., 1])[r]
 
     def _support(self) -> np.ndarray:
         """A swinging foot counts at the height of the foothold it will land on, so the body
