@@ -8,7 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from quadtrav.config import load_params, section
 from quadtrav.robot_compare.stage import choose
+from quadtrav.rollouts import stage as rollouts_stage
+from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.records import TerrainRollouts
 
 from ..conftest import assert_one_line_error, run_module
@@ -22,9 +25,27 @@ def project(tiny_rollouts: Path, tmp_path: Path) -> Path:
 
 
 SHORT_CALIBRATION = ("dataset.calibration.robots=2", "dataset.calibration.duration_s=4.0")
-# the robots of the default config but one span less (tiny maps: [0.8, 1]; a harder span)
+# the robots of the default config but one span less (tiny maps: [0.8, 1]; a harder span),
+# the harder one with a setting of its own
 HARDER = ("robot_compare.robots={blind: {controller: blind}, perceptive: {controller: "
-          "perceptive}, perceptive-harder: {controller: perceptive, difficulty: [0.9, 1.0]}}",)
+          "perceptive}, perceptive-harder: {controller: perceptive, difficulty: [0.9, 1.0], "
+          "settings: [perception.clearance_m=0.12]}}",)
+
+
+def walked_as(project: Path, robot_dir: str, overrides: list[str]) -> bool:
+    """Whether every val file of a compared robot was walked with exactly the pipeline's
+    config under ``overrides`` (the rollouts stage's own hash of it)."""
+    loaded = load_params(project / "params.yaml", overrides)
+    cfg = section(loaded, "rollouts", RolloutsConfig)
+    members, files = rollouts_stage.terrains_of(
+        ["val"], project / f"data/robot_compare/{robot_dir}/terrains")
+    walks = rollouts_stage.walk_configs(cfg, members)
+    robot = rollouts_stage.robot_config(loaded, project / "params.yaml")
+    code = rollouts_stage.code_hash()
+    return all(rollouts_stage.walked_with(
+        project / f"data/robot_compare/{robot_dir}/rollouts/{name}.npz")
+        == rollouts_stage.config_hash(path, robot, walks[name], code)
+        for name, path in files.items())
 
 
 def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(project):
@@ -34,7 +55,7 @@ def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(
     assert report["set"] == "val"
     assert [(r["robot"], r["controller"], r["difficulty"]) for r in report["robots"]] == [
         ("blind", "blind", [0.8, 1.0]), ("perceptive", "perceptive", [0.8, 1.0]),
-        ("perceptive-harder", "perceptive", [0.9, 1.0])]
+        ("perceptive-harder", "perceptive, perception.clearance_m=0.12", [0.9, 1.0])]
     val = [entry["name"] for entry in
            json.loads((project / "data/terrains/index.json").read_text())["val"]]
     for row in report["robots"]:
@@ -65,6 +86,10 @@ def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(
     assert [(m["seed"], m["family"]) for m in own] == [
         (m["seed"], m["family"]) for m in pipeline_val]
     assert all(0.9 <= m["difficulty"] <= 1.0 for m in own)
+    # and its settings are those it walked with
+    harder = ["robot.perception.controller=perceptive", "terrain.difficulty=[0.9,1.0]"]
+    assert walked_as(project, "perceptive-harder", [*harder, "robot.perception.clearance_m=0.12"])
+    assert not walked_as(project, "perceptive-harder", harder)
     choice = report["choice"]
     assert choice == choose(report["robots"], [0.35, 0.70])
     table = (project / "reports/robot_compare/comparison.md").read_text()
@@ -102,3 +127,12 @@ def test_choosing_on_the_test_set_and_a_robot_no_stage_can_walk_are_refused(proj
                         "robot_compare.robots.perceptive-harder.difficulty=[0.9,0.5]", cwd=project)
     assert_one_line_error(result, "robot_compare.robots.perceptive-harder.difficulty",
                           "[low, high]")
+    result = run_module("quadtrav.robot_compare", "robot_compare.robots={perceptive: "
+                        "{controller: perceptive, settings: [perception.noise=0.02]}}",
+                        cwd=project)
+    assert_one_line_error(result, "robot_compare.robots.perceptive.settings",
+                          "perception.noise")
+    result = run_module("quadtrav.robot_compare", "robot_compare.robots={perceptive: "
+                        "{controller: perceptive, settings: [robot.perception.noise_m]}}",
+                        cwd=project)
+    assert_one_line_error(result, "robot_compare.robots.perceptive.settings", "key=value")
