@@ -271,6 +271,8 @@ stages:
     cmd: python -m quadtrav.protocols
     deps:
       - data/datasets
+      - data/models     # the held-out-terrain rows are the train stage's runs (held_out_runs)
+      - reports/train
       - src/quadtrav/__init__.py
       - src/quadtrav/atomic.py
       - src/quadtrav/config.py

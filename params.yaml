@@ -251,6 +251,7 @@ protocols:
   fractions: [0.8, 0.1, 0.1]
   budget: {checks_per_pass: 4, patience_passes: 0.75, max_passes: 2}
   seeds: [0]
+  held_out_runs: headline
   train_scored: 10000
   workers: 0
   leakage:
@@ -267,6 +268,7 @@ protocols_long:
   fractions: [0.8, 0.1, 0.1]
   budget: {checks_per_pass: 4, patience_passes: 2, max_passes: 30}
   seeds: [0]
+  held_out_runs: trained
   train_scored: 10000
   workers: 0
   leakage:

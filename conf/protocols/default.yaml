@@ -30,6 +30,15 @@ budget:
   patience_passes: 0.75
   max_passes: 2
 seeds: [0]
+# Where the held-out-terrain rows come from. headline: the train stage's runs of the setups'
+# models (train@baseline, train@improved: the same training, the whole training set validated
+# on val), so they are not trained twice; each is then trained by the train stage's rule (a
+# check every train.epoch_samples, patience train.patience checks, to its plateau: the
+# improved model's best was check 7 of 10 at 2905a97, where this budget's cap of 2 passes
+# stopped its row at check 8, still rising) and scored on test at its pick only. Needs
+# seeds == [train.seed] and each setup's cell equal to its model's section. trained: trained
+# here by the budget below, like every other row (the long curves' profile).
+held_out_runs: headline
 train_scored: 10000    # training patches scored at every check in evaluation mode (seeded)
 workers: 0             # trainings side by side, one torch thread each; 0 = one per core
 # leakage: the share of test patches with a training patch of the same map within each

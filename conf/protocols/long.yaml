@@ -36,6 +36,7 @@ budget:
 # 20 passes; the cap of 30 would be about 2 hours), so three seeds of every run do not fit;
 # held-out terrains and trajectories were also trained on seeds 1 and 2 (docs/results.md)
 seeds: [0]
+held_out_runs: trained # the held-out-terrain rows trained here to the long plateau, as every row
 train_scored: 10000    # training patches scored at every check in evaluation mode (seeded)
 workers: 0             # trainings side by side, one torch thread each; 0 = one per core
 # leakage: the share of test patches with a training patch of the same map within each

@@ -16,6 +16,7 @@ from quadtrav.errors import QuadtravError
 from quadtrav.protocols.config import PROTOCOLS
 from quadtrav.protocols.runs import pick_checks
 from quadtrav.protocols.stage import run
+from quadtrav.train.stage import run as train
 
 from ..train.conftest import synthetic_set, tiny_params
 from .test_splits import walked_set
@@ -24,7 +25,10 @@ CELL = "baseline-train12-adadelta"
 GRID = [f"protocols.setups={{baseline: {CELL}}}", "protocols.seeds=[0,1]",
         "protocols.budget={checks_per_pass: 2, patience_passes: 1, max_passes: 3}",
         "protocols.train_scored=100", "protocols.memorizer.content_queries=50",
-        "protocols.bootstrap=50"]
+        "protocols.bootstrap=50", "protocols.held_out_runs=trained"]
+HEADLINE = [*GRID[:1], *GRID[3:-1], "protocols.seeds=[0]", "protocols.held_out_runs=headline",
+            "protocols.protocols=[terrains]", "protocols.workers=1"]
+"""One seed, the trainer's, and the held-out-terrain row from the train stage's run."""
 
 
 def walked_synthetic(name: str, seed: int, starts: int) -> PatchSet:
@@ -141,3 +145,71 @@ def test_a_bad_budget_is_one_error(project, monkeypatch):
     monkeypatch.chdir(project)
     with pytest.raises(QuadtravError, match="protocols.budget.patience_passes"):
         run(overrides=["protocols.budget.patience_passes=40"])
+
+
+@pytest.mark.slow
+def test_the_held_out_terrain_row_is_the_train_stages_run_scored_at_its_best_check(
+        project, monkeypatch, capsys):
+    monkeypatch.chdir(project)
+    trained = train("baseline")
+    capsys.readouterr()
+    result = run(overrides=HEADLINE)
+    out = capsys.readouterr().out
+    assert "training on" not in out  # nothing trained by the protocols stage
+    row = result["setups"]["baseline"]["protocols"]["terrains"]
+    seed = row["per_seed"]["s0"]
+    assert seed["trained_by"] == "train@baseline"
+    assert seed["check"] == trained["best_epoch"]
+    assert seed["checks_run"] == trained["epochs_run"]
+    assert seed["val_acc"] == pytest.approx(trained["best_val_acc"], abs=1e-6)
+    assert result["training_wall_s"] == 0.0
+    assert result["reused_wall_s"] == pytest.approx(trained["wall_s"], abs=0.05)  # 0.1 s
+    # the row's test figure is the checkpoint's own on the test set
+    from quadtrav.evaluate.classifiers import CNNClassifier
+    from quadtrav.evaluate.metrics import classification_metrics
+
+    test = PatchSet.load("data/datasets/test.npz")
+    prob = CNNClassifier.from_checkpoint("data/models/baseline/best.ckpt").predict(test.patches)
+    expected = classification_metrics(test.label.astype(int), prob, 0.5)["accuracy"]
+    assert seed["accuracy"] == pytest.approx(expected, abs=1e-6)
+    with Path("reports/protocols/curves.csv").open() as handle:
+        curve = list(csv.DictReader(handle))
+    assert [int(r["check"]) for r in curve] == list(range(1, trained["epochs_run"] + 1))
+    scored = [int(r["check"]) for r in curve if r["test_acc"]]
+    assert scored == [seed["check"]]  # test is scored at the pick only
+    assert [int(r["check"]) for r in curve if r["train_acc"]] == scored
+    assert "train@baseline" in Path("reports/protocols.json").read_text()
+    capsys.readouterr()
+    run(overrides=HEADLINE)  # kept under its key: nothing scored again
+    assert capsys.readouterr().out.count("done before, kept") == 1
+    train("baseline", overrides=["train.max_epochs=1"])  # another headline run: rescored
+    capsys.readouterr()
+    again = run(overrides=HEADLINE)
+    assert "done before, kept" not in capsys.readouterr().out
+    assert again["setups"]["baseline"]["protocols"]["terrains"]["per_seed"]["s0"][
+        "checks_run"] == 1
+
+
+def test_a_headline_row_needs_the_trainers_seed_alone(project, monkeypatch):
+    monkeypatch.chdir(project)
+    with pytest.raises(QuadtravError, match=r"seeds \[0, 1\] are not the trainer's \[0\]"):
+        run(overrides=[*HEADLINE, "protocols.seeds=[0,1]"])
+
+
+def test_a_headline_row_needs_the_cell_to_be_its_model(project, monkeypatch):
+    monkeypatch.chdir(project)
+    with pytest.raises(QuadtravError, match="differs from models.baseline in optimizer"):
+        run(overrides=[*HEADLINE, "ablation.cells.baseline-train12-adadelta.optimizer=adam"])
+
+
+def test_a_headline_row_without_its_training_is_one_error_naming_the_file(project,
+                                                                         monkeypatch):
+    monkeypatch.chdir(project)
+    with pytest.raises(QuadtravError, match=r"best\.ckpt.*dvc repro train@baseline"):
+        run(overrides=HEADLINE)
+
+
+def test_an_unknown_source_of_held_out_rows_is_one_error(project, monkeypatch):
+    monkeypatch.chdir(project)
+    with pytest.raises(QuadtravError, match="protocols.held_out_runs"):
+        run(overrides=["protocols.held_out_runs=borrowed"])

@@ -13,6 +13,8 @@ from quadtrav.errors import QuadtravError
 
 PROTOCOLS = ("terrains", "trajectories", "patches", "patches_test_as_val")
 """Every protocol the stage knows, in the order reports list them."""
+HELD_OUT_RUNS = ("headline", "trained")
+"""Where the terrains rows come from (:attr:`ProtocolsConfig.held_out_runs`)."""
 
 
 @dataclass
@@ -79,6 +81,11 @@ class ProtocolsConfig:
     memorizer: Memorizer = field(default_factory=Memorizer)
     bootstrap: int = 1000
     seed: int = 0
+    held_out_runs: str = "headline"
+    """Where the terrains rows come from: ``headline``, the train stage's run of each
+    setup's model (:mod:`quadtrav.protocols.headline`: that run is this training, so it is
+    not trained twice), or ``trained``, trained here by :attr:`budget` like every other
+    protocol's run."""
 
 
 def protocols_config(cfg: DictConfig, where: str | Path = "params.yaml",
@@ -124,4 +131,7 @@ def protocols_config(cfg: DictConfig, where: str | Path = "params.yaml",
             raise bad(key, "must not be negative")
     if protocols.bootstrap < 1:
         raise bad("bootstrap", "must be at least 1")
+    if protocols.held_out_runs not in HELD_OUT_RUNS:
+        raise bad("held_out_runs", f"must be one of {', '.join(HELD_OUT_RUNS)}, not "
+                                   f"{protocols.held_out_runs!r}")
     return protocols, ablation

@@ -83,7 +83,9 @@ def seeds_markdown(result: dict[str, Any]) -> str:
                     f"{_pct(run['accuracy'])} | {run['check']} ({run['passes']:.2f}) | "
                     f"{_pct(run['train_acc'])} | {_pct(run['val_acc'])} | "
                     f"{run['checks_run']}{'' if run['stopped_early'] else ' (cap)'} | "
-                    f"{run['wall_s'] / 60:.1f} |")
+                    f"{run['wall_s'] / 60:.1f}"
+                    + (f" ({run['trained_by']})" if run.get("trained_by", "protocols")
+                       != "protocols" else "") + " |")
     return "\n".join(lines)
 
 
@@ -174,9 +176,13 @@ def curves_figure(result: dict[str, Any], runs: dict[tuple[str, str, int], dict[
                     continue
                 passes = [row["passes"] for row in run["rows"]]
                 for key, colour in colours.items():
-                    ax.plot(passes, [100 * row[key] for row in run["rows"]], color=colour,
-                            lw=1, alpha=0.8, label=names[key] if seed == result["seeds"][0]
-                            else None)
+                    # a headline row (train stage's run) has test and train at its pick only
+                    values = [np.nan if row[key] is None else 100 * row[key]
+                              for row in run["rows"]]
+                    sparse = sum(np.isfinite(values)) < 2
+                    ax.plot(passes, values, color=colour, lw=1, alpha=0.8,
+                            marker="s" if sparse else None, ms=4,
+                            label=names[key] if seed == result["seeds"][0] else None)
                 for protocol, check in run["picks"].items():
                     row = run["rows"][check - 1]
                     by_test = protocol == "patches_test_as_val"
@@ -193,9 +199,15 @@ def curves_figure(result: dict[str, Any], runs: dict[tuple[str, str, int], dict[
             ax.grid(alpha=0.3)
             if r == 0 and c == 0:
                 ax.legend(fontsize=7, loc="lower right")
-    fig.suptitle("Each run checked every quarter pass until its validation accuracy stopped "
-                 "improving for two passes (dot: the check validation picks; star: the best "
-                 "test check)", fontsize=10)
+    budget = result["budget"]
+    reused = any("trained_by" in run for run in runs.values())
+    fig.suptitle(f"Each run checked every 1/{budget['checks_per_pass']} pass until its "
+                 f"validation accuracy stopped improving for {budget['patience_passes']:g} "
+                 f"passes, at most {budget['max_passes']:g}"
+                 + ("; held-out terrains: the train stage's runs, test and train scored at "
+                    "the pick" if reused else "")
+                 + "\n(dot: the check validation picks; star: the best test check)",
+                 fontsize=10)
     return fig
 
 
@@ -259,6 +271,21 @@ def verdict(result: dict[str, Any]) -> str:
             f"intervals. The closest is **{LABELS[closest]}**, at {ours}.")
 
 
+def reused_sentence(result: dict[str, Any]) -> str:
+    """Which rows the stage took from the train stage's runs (``protocols.held_out_runs``:
+    headline), and by what rule those were trained; empty when it trained every row."""
+    reused = sorted({run["trained_by"] for entry in result["setups"].values()
+                     for row in entry["protocols"].values()
+                     for run in row["per_seed"].values()
+                     if run.get("trained_by", "protocols") != "protocols"})
+    if not reused:
+        return ""
+    return (f"The held-out-terrain rows are the headline models themselves ({', '.join(reused)}"
+            ": the same training, not run twice), trained by the train stage's rule (a check "
+            "every `train.epoch_samples` samples, patience `train.patience` checks, to their "
+            "plateau) and scored on test at their best validation check only. ")
+
+
 def protocols_section(result: dict[str, Any] | None) -> list[str]:
     """The comparison report's section on evaluation protocols."""
     lines = ["## Evaluation protocols: where a 96% can come from", ""]
@@ -278,7 +305,8 @@ def protocols_section(result: dict[str, Any] | None) -> list[str]:
         + (f"seeds {', '.join(map(str, result['seeds']))}, each" if several
            else f"one seed ({result['seeds'][0]})")
         + " to its own plateau; each protocol picks its check by its own rule (the "
-        "best validation check; test as validation: the best test check). The memorizer "
+        "best validation check; test as validation: the best test check). "
+        + reused_sentence(result) + "The memorizer "
         "learns nothing: each test patch takes the label of its nearest training patch of "
         "the same map by pose (heading scaled in, 1 degree as 1 cm; where the map has no "
         "training patch, the training majority; the share it answers in brackets), or of "

@@ -8,12 +8,15 @@ ablation cell's architecture, training set and optimizer) is trained and scored 
 protocol of ``protocols.protocols`` (``conf/protocols/default.yaml`` describes them):
 held-out terrains (the whole training set, validated on ``train.val_set``, scored on the
 held-out ``evaluate.test_set``), held-out trajectories, a random patch split, and the patch
-split with its test part also picking the check. Every run of every protocol follows one
-budget rule, ``protocols.budget`` (:mod:`quadtrav.protocols.runs`): a check every quarter
-pass over its own training part, stopping once its own validation accuracy has not improved
-for two passes, at most thirty, each seed of ``protocols.seeds`` to its own plateau. A
-random patch split rewards memorising near-copies, and memorising takes passes: a fixed
-small budget would understate it.
+split with its test part also picking the check. Every run the stage trains follows one
+budget rule, ``protocols.budget`` (:mod:`quadtrav.protocols.runs`): a check every
+1/``checks_per_pass`` pass over its own training part, stopping once its own validation
+accuracy has not improved for ``patience_passes``, at most ``max_passes``, each seed of
+``protocols.seeds`` to its own plateau. A random patch split rewards memorising
+near-copies, and memorising takes passes: a fixed small budget would understate it. With
+``protocols.held_out_runs: headline`` (the pipeline's) the held-out-terrain rows are not
+trained here: they are the train stage's runs of the same models, scored on test at their
+best validation check (:mod:`quadtrav.protocols.headline`).
 
 Beside the CNNs, on each protocol's own split, a **memorizer** that learns nothing
 (:mod:`quadtrav.protocols.memory`): each test patch takes the label of its nearest training
@@ -60,6 +63,13 @@ from quadtrav.evaluate.stage import load_set
 from quadtrav.fingerprint import file_sha256
 from quadtrav.parallel import Interrupted, available_cores, run_jobs, scheduler_address
 from quadtrav.protocols.config import PROTOCOLS, ProtocolsConfig, protocols_config
+from quadtrav.protocols.headline import (
+    HEADLINE,
+    HeadlineJob,
+    headline_job,
+    headline_model,
+    headline_run,
+)
 from quadtrav.protocols.memory import (
     distance_quantiles,
     leakage,
@@ -173,10 +183,16 @@ def memory_report(parts: dict[str, PatchSet], cfg: ProtocolsConfig, seed: list[i
             "_distance": distance}
 
 
-def _run_on_worker(job: RunJob, cfg: ProtocolsConfig, threshold: float,
-                   protocols: list[str]) -> tuple[RunJob, dict[str, Any]]:
-    """One run in a worker process; the worker's stdout as it was afterwards (the run
-    prefixes its lines with its name, and the worker's next run has another)."""
+Job = RunJob | HeadlineJob
+
+
+def _run_on_worker(job: Job, cfg: ProtocolsConfig, threshold: float,
+                   protocols: list[str]) -> tuple[Job, dict[str, Any]]:
+    """One run in a worker process (a headline row scored on one torch thread); the
+    worker's stdout as it was afterwards (the run prefixes its lines with its name, and
+    the worker's next run has another)."""
+    if isinstance(job, HeadlineJob):
+        return job, headline_run(job, cfg, threshold, num_threads=1)
     stdout = sys.stdout
     try:
         return job, train_run(job, cfg, threshold, protocols, side_by_side=True)
@@ -184,8 +200,11 @@ def _run_on_worker(job: RunJob, cfg: ProtocolsConfig, threshold: float,
         sys.stdout = stdout
 
 
-def _cost(job: RunJob, sizes: dict[tuple[str, str], int], weights: dict[str, int]) -> int:
-    """A run's rough cost, to start the longest first: training patches x network width."""
+def _cost(job: Job, sizes: dict[tuple[str, str], int], weights: dict[str, int]) -> int:
+    """A run's rough cost, to start the longest first: training patches x network width
+    (a headline row trains nothing: last)."""
+    if isinstance(job, HeadlineJob):
+        return 0
     return sizes[(job.setup, job.split)] * weights[job.setup]
 
 
@@ -212,7 +231,11 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
     tracking.open_store()  # here, before side-by-side workers would race to create its tables
     code = runs_code()
     splits = list(dict.fromkeys(SPLIT_OF[p] for p in cfg.protocols))
-    jobs, results, memory, sizes, weights, sets = [], {}, {}, {}, {}, {}
+    headline_models = ({setup: headline_model(params, overrides, loaded, setup, cell, cfg,
+                                              name) for setup, cell in cfg.setups.items()}
+                       if held_out and cfg.held_out_runs == HEADLINE else {})
+    jobs: list[Job] = []
+    results, memory, sizes, weights, sets = {}, {}, {}, {}, {}
     for index, (setup, cell_name) in enumerate(cfg.setups.items()):
         cell = ablation.cells[cell_name]
         source_file = data_dir / f"{cell.train_set}.npz"
@@ -227,6 +250,17 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
             files = ({"train": source_file, "val": val_file, "test": test_file}
                      if split == "terrains" else {"train": source_file})
             hashes = part_hashes(split, files, cfg)
+            if split == "terrains" and setup in headline_models:
+                reused = headline_job(setup, cell_name, headline_models[setup], loaded,
+                                      source_file, len(source), test_file, val_file, cfg,
+                                      threshold, out_dir)
+                kept = kept_result(reused)
+                if kept is None:
+                    jobs.append(reused)
+                else:
+                    print(f"protocols {reused.name}: done before, kept", flush=True)
+                    results[(setup, split, reused.seed)] = kept
+                continue
             for seed in cfg.seeds:
                 config, model = run_config(params, overrides, cell_name, seed,
                                            len(parts["train"]), cfg.budget, threads,
@@ -248,12 +282,16 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                     results[(setup, split, seed)] = kept
     jobs.sort(key=lambda job: -_cost(job, sizes, weights))
     total = len(jobs) + len(results)
+    headline = sum(isinstance(job, HeadlineJob) for job in jobs)
     print(f"protocols: {total} runs ({len(cfg.setups)} setups x {len(splits)} splits x "
-          f"{len(cfg.seeds)} seeds), {len(results)} done before, {len(jobs)} to train "
-          + (f"side by side on {workers} processes of one torch thread each" if workers > 1
-             else "one after another") + "; each to its own plateau (a check every "
+          f"{len(cfg.seeds)} seeds), {len(results)} done before, {len(jobs) - headline} to "
+          "train " + (f"side by side on {workers} processes of one torch thread each"
+                      if workers > 1 else "one after another")
+          + "; each to its own plateau (a check every "
           f"1/{cfg.budget.checks_per_pass} pass, patience {cfg.budget.patience_passes:g} "
-          f"passes, at most {cfg.budget.max_passes:g})", flush=True)
+          f"passes, at most {cfg.budget.max_passes:g})"
+          + (f"; {headline} held-out-terrain rows from the train stage's runs, scored"
+             if headline else ""), flush=True)
     scheduler = scheduler_address()
     try:
         if jobs and (workers > 1 or scheduler):
@@ -263,8 +301,10 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                 results[(job.setup, job.split, job.seed)] = result
         else:
             for job in jobs:
-                results[(job.setup, job.split, job.seed)] = train_run(
-                    job, cfg, threshold, list(cfg.protocols), side_by_side=False)
+                results[(job.setup, job.split, job.seed)] = (
+                    headline_run(job, cfg, threshold) if isinstance(job, HeadlineJob)
+                    else train_run(job, cfg, threshold, list(cfg.protocols),
+                                   side_by_side=False))
     except Interrupted as stop:
         # on disk, once every worker has stopped
         done = total - len(jobs) + sum(kept_result(job) is not None for job in jobs)
@@ -312,7 +352,8 @@ def assemble(cfg: ProtocolsConfig, sets: dict[str, tuple[str, str, int]],
              memory: dict[tuple[str, str], dict[str, Any]], evaluate: Any,
              splits: list[str]) -> dict[str, Any]:
     """The report: per setup and protocol, every seed's scores at its pick, their summary,
-    and the split's sizes, leakage and memorizer."""
+    and the split's sizes, leakage and memorizer. ``training_wall_s`` is what this stage
+    trained; ``reused_wall_s`` the train stage's runs it took for the terrains rows."""
     setups: dict[str, Any] = {}
     for setup, (cell, train_set, terrains) in sets.items():
         entries = {}
@@ -323,7 +364,8 @@ def assemble(cfg: ProtocolsConfig, sets: dict[str, tuple[str, str, int]],
             per_seed = {f"s{seed}": {**run["scores"][protocol],
                                      "checks_run": run["checks_run"],
                                      "stopped_early": run["stopped_early"],
-                                     "wall_s": run["wall_s"]}
+                                     "wall_s": run["wall_s"],
+                                     "trained_by": run.get("trained_by", "protocols")}
                         for seed, run in runs.items()}
             mem = {k: v for k, v in memory[(setup, split)].items() if not k.startswith("_")}
             entries[protocol] = {
@@ -339,7 +381,10 @@ def assemble(cfg: ProtocolsConfig, sets: dict[str, tuple[str, str, int]],
                                         evaluate.paper.items()},
             "seeds": list(cfg.seeds), "budget": dict(cfg.budget.__dict__),
             "threshold": evaluate.threshold,
-            "training_wall_s": round(sum(run["wall_s"] for run in results.values()), 1)}
+            "training_wall_s": round(sum(run["wall_s"] for run in results.values()
+                                         if "trained_by" not in run), 1),
+            "reused_wall_s": round(sum(run["wall_s"] for run in results.values()
+                                       if "trained_by" in run), 1)}
 
 
 def curve_rows(results: dict[tuple[str, str, int], dict[str, Any]]) -> list[list[Any]]:
