@@ -60,6 +60,30 @@ def test_the_repro_time_names_the_stages_it_did_not_time(tmp_path):
                          "measurement).")
 
 
+def test_a_paused_runs_time_is_its_stages_summed_with_the_span_beside(tmp_path):
+    import json
+
+    from quadtrav.docs.render import Reports, repro_time
+
+    (tmp_path / "reports").mkdir()
+    stages = [{"stage": "terrain", "busy_ms": 60_000, "started_ms": 0, "ended_ms": 60_000,
+               "runs": 1},  # then an hour's pause before the next stage
+              {"stage": "ceiling", "busy_ms": 120_000, "started_ms": 3_660_000,
+               "ended_ms": 3_780_000, "runs": 1}]
+    (tmp_path / "reports/stage_times.json").write_text(
+        json.dumps({"commit": "abcdef0", "stages": stages}))
+    text = repro_time(Reports(tmp_path / "reports"))
+    assert text.startswith("`make repro`'s stages took **3.0 min** one after another at "
+                           "abcdef0")
+    assert "2.0 min of it the label-ceiling probe (first start to last end 63.0 min, with " \
+        "the pause)." in text
+    stages[1].update(started_ms=60_000, ended_ms=180_000)  # no pause: the span
+    (tmp_path / "reports/stage_times.json").write_text(
+        json.dumps({"commit": "abcdef0", "stages": stages}))
+    assert repro_time(Reports(tmp_path / "reports")).startswith(
+        "`make repro` took **3.0 min** at abcdef0")
+
+
 def test_the_architecture_gap_is_the_lead_with_its_standard_error_per_size():
     from quadtrav.docs.render import architecture_gap
 

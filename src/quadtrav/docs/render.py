@@ -190,21 +190,33 @@ def stage_times_compared(reports: Reports) -> str:
     return "\n".join(lines)
 
 
+PAUSED = 1.1
+"""A measured run whose first-to-last span exceeds its stages' summed time by more than this
+factor was paused between stages (a stopped and resumed ``dvc repro``)."""
+
+
 def repro_time(reports: Reports) -> str:
-    """`dvc repro`'s wall time in one sentence (``reports/stage_times.json``)."""
+    """`dvc repro`'s wall time in one sentence (``reports/stage_times.json``): the first
+    start to the last end, or, for a run paused between stages, the stages' own times
+    summed (``dvc repro`` runs them one after another), with the span beside it."""
     from quadtrav.stage_times import from_json, span_s
 
     saved = reports.json("stage_times.json")
     rows = from_json(saved)
     span = span_s(rows)
+    busy = sum(r.busy_ms for r in rows) / 1000
     probe = sum(r.busy_ms for r in rows if r.stage == "ceiling") / 1000
     day = datetime.fromtimestamp(min(r.started_ms for r in rows) / 1000, UTC).date()
     note = f", {saved['note']}" if saved.get("note") else ""
     untimed = untimed_stages(reports, rows)
     later = (f" That time has none of the stages {', '.join(untimed)} (no run of theirs "
              "in the measurement)." if untimed else "")
-    return (f"`make repro` took **{_minutes(span)}** at {saved['commit'][:7]} ({day}{note}), "
-            f"{_minutes(probe)} of it the label-ceiling probe.{later}")
+    paused = span > PAUSED * busy
+    took = (f"`make repro`'s stages took **{_minutes(busy)}** one after another"
+            if paused else f"`make repro` took **{_minutes(span)}**")
+    return (f"{took} at {saved['commit'][:7]} ({day}{note}), {_minutes(probe)} of it the "
+            "label-ceiling probe" + (f" (first start to last end {_minutes(span)}, with "
+                                     "the pause)" if paused else "") + f".{later}")
 
 
 def profiles(reports: Reports) -> str:
