@@ -179,6 +179,8 @@ def stage_times_compared(reports: Reports) -> str:
     lines = [f"| stage | before ({before_record['commit'][:7]}) | "
              f"after ({after_record['commit'][:7]}) |", "|---|---|---|"]
     lines += [f"| {name} | {cell(before, name)} | {cell(after, name)} |" for name in names]
+    lines.append(f"| the stages summed{' (of the stages run)' if partial else ''} | "
+                 f"{_minutes(sum(before.values()))} | {_minutes(sum(after.values()))} |")
     lines.append(f"| first start to last end{' (of the stages run)' if partial else ''} | "
                  f"{_minutes(before_span)} | {_minutes(after_span)} |")
     lines += ["", f"Before: {before_record.get('note') or 'no note'}. After: "
