@@ -203,11 +203,10 @@ def curves_figure(result: dict[str, Any], runs: dict[tuple[str, str, int], dict[
     reused = any("trained_by" in run for run in runs.values())
     fig.suptitle(f"Each run checked every 1/{budget['checks_per_pass']} pass until its "
                  f"validation accuracy stopped improving for {budget['patience_passes']:g} "
-                 f"passes, at most {budget['max_passes']:g}"
-                 + ("; held-out terrains: the train stage's runs, test and train scored at "
-                    "the pick" if reused else "")
-                 + "\n(dot: the check validation picks; star: the best test check)",
-                 fontsize=10)
+                 f"passes, at most {budget['max_passes']:g} (dot: the check validation "
+                 "picks; star: the best test check)"
+                 + ("\nheld-out terrains: the train stage's runs, checked by its rule, test "
+                    "and train scored at the pick only" if reused else ""), fontsize=10)
     return fig
 
 
