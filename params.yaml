@@ -311,6 +311,12 @@ robot_compare:
     perceptive-hardest:
       controller: perceptive
       difficulty: [0.85, 1.0]
+    perceptive-noise-1cm:
+      controller: perceptive
+      settings: [perception.noise_m=0.01]
+    perceptive-noise-2cm:
+      controller: perceptive
+      settings: [perception.noise_m=0.02]
 arrival:
   sets: [val, test]
   lookback_s: 1.0

@@ -15,3 +15,7 @@ robots:
   # with each foot's cone about the map normal (2026-12-25) the perceptive robot's val was
   # 77.6% traversable on [0.5, 1] and 74.0% on [0.65, 1]: one span harder still
   perceptive-hardest: {controller: perceptive, difficulty: [0.85, 1.0]}
+  # how much of the exact map's gain survives an imperfect one: the perceptive robot on the
+  # pipeline's span with i.i.d. height noise on every perceived cell (robot.perception.noise_m)
+  perceptive-noise-1cm: {controller: perceptive, settings: [perception.noise_m=0.01]}
+  perceptive-noise-2cm: {controller: perceptive, settings: [perception.noise_m=0.02]}
