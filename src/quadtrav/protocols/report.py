@@ -191,8 +191,8 @@ def curves_figure(result: dict[str, Any], runs: dict[tuple[str, str, int], dict[
             if setup in result.get("paper", {}):
                 ax.axhline(100 * result["paper"][setup], color="grey", ls="--", lw=1,
                            label=f"paper: {100 * result['paper'][setup]:.0f}%")
-            ax.set_title(f"{setup} ({result['setups'][setup]['train_set']}): "
-                         f"{SPLIT_LABELS[split]}", fontsize=9)
+            ax.set_title(f"{setup} ({result['setups'][setup]['train_set']})\n"
+                         f"{SPLIT_LABELS[split]}", fontsize=9)  # two lines: within the panel
             ax.set_xlabel("passes over the training part")
             if c == 0:
                 ax.set_ylabel("accuracy (%)")
