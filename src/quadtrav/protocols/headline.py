@@ -31,7 +31,7 @@ from quadtrav.dataset.records import PatchSet
 from quadtrav.errors import QuadtravError
 from quadtrav.fingerprint import code_sha256, file_sha256
 from quadtrav.protocols.config import HELD_OUT_RUNS, ProtocolsConfig
-from quadtrav.protocols.runs import score
+from quadtrav.protocols.runs import RunJob, _accuracy, score
 
 MODELS_DIR = Path("data/models")
 TRAIN_REPORTS = Path("reports/train")
@@ -89,13 +89,9 @@ class HeadlineJob:
     key: dict[str, Any]
     split: str = "terrains"
 
-    @property
-    def name(self) -> str:
-        return f"{self.setup} {self.split} s{self.seed}"
-
-    @property
-    def cache(self) -> Path:
-        return Path(self.out_dir) / self.setup / self.split / f"s{self.seed}.result.json"
+    # a trained run's name and result file (the stage resumes and reports both alike)
+    name = RunJob.name
+    cache = RunJob.cache
 
 
 def headline_job(setup: str, cell: str, model: str, loaded: Any, source_file: Path,
@@ -163,9 +159,8 @@ def headline_run(job: HeadlineJob, cfg: ProtocolsConfig, threshold: float,
     test_prob = classifier.predict(test.patches)
     train_prob = classifier.predict(train_part.patches)
 
-    def accuracy(prob: np.ndarray, label: np.ndarray) -> float:
-        return round(float(np.mean((prob >= threshold) == (label == 1))), 6)
-
+    train_at = _accuracy(train_prob, train_part.label, threshold)
+    test_at = _accuracy(test_prob, test.label, threshold)
     with Path(job.curves_file).open() as handle:
         curve = list(csv.DictReader(handle))
     rows = []
@@ -173,12 +168,12 @@ def headline_run(job: HeadlineJob, cfg: ProtocolsConfig, threshold: float,
         at = int(entry["epoch"])
         rows.append({
             "check": at, "passes": round(at * job.samples_per_check / n_train, 4),
-            "train_acc": accuracy(train_prob, train_part.label) if at == check else None,
+            "train_acc": train_at if at == check else None,
             "train_acc_running": round(float(entry["train_acc"]), 6),
             "train_loss": round(float(entry["train_loss"]), 6),
             "val_acc": round(float(entry["val_acc"]), 6),
             "val_loss": round(float(entry["val_loss"]), 6),
-            "test_acc": accuracy(test_prob, test.label) if at == check else None})
+            "test_acc": test_at if at == check else None})
     if not 1 <= check <= len(rows):
         raise QuadtravError(job.metrics_file, f"best_epoch {check} is not a check of "
                                               f"{job.curves_file} ({len(rows)} checks)")
