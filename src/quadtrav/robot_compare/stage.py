@@ -10,10 +10,10 @@ the agreed range on the pipeline's own maps; and optionally further ``settings``
 ``robot`` section (``perception.noise_m=0.02``: the perceptive trot on a noisy map). Each
 walks the terrains of ``robot_compare.set`` (val) under the pipeline's rollouts settings,
 and the dataset stage labels its walks by the pipeline's label rule: the same code as the
-``terrain``,
-``rollouts`` and ``dataset`` stages, in folders of its own: ``data/robot_compare/<robot>/``
-(terrains where its own, rollouts, the set's patches) and ``reports/robot_compare/<robot>/``
-(``rollouts.json``, ``dataset.json`` and their figures). Rollouts resume as the stage's do.
+``terrain``, ``rollouts`` and ``dataset`` stages, in folders of its own:
+``data/robot_compare/<robot>/`` (terrains where its own, rollouts, the set's patches) and
+``reports/robot_compare/<robot>/`` (``rollouts.json``, ``dataset.json`` and their
+figures). Rollouts resume as the stage's do.
 
 ``reports/robot_compare/comparison.json`` (and ``.md``, ``.png``) holds, per robot: falls
 per trial overall and per family, the label balance, the single-walk and pose-matched pair
