@@ -95,11 +95,14 @@ class HeadlineJob:
 
 
 def headline_job(setup: str, cell: str, model: str, loaded: Any, source_file: Path,
-                 n_train: int, test_file: Path, val_file: Path, cfg: ProtocolsConfig,
-                 threshold: float, out_dir: Path, models_dir: Path = MODELS_DIR,
+                 n_train: int, test_file: Path, set_hashes: dict[str, str],
+                 cfg: ProtocolsConfig, threshold: float, out_dir: Path,
+                 models_dir: Path = MODELS_DIR,
                  reports_dir: Path = TRAIN_REPORTS) -> HeadlineJob:
     """The job for ``setup``'s terrains row from ``train@<model>``'s outputs, checked to be
-    that training (one error naming the file where they are missing or another run's)."""
+    that training (one error naming the file where they are missing or another run's).
+    ``set_hashes``: the sha256 of the ``train``, ``val`` and ``test`` sets, as the stage
+    hashed them once for the split."""
     checkpoint = models_dir / model / "best.ckpt"
     metrics_file = reports_dir / f"{model}.json"
     curves_file = reports_dir / f"{model}_curves.csv"
@@ -123,8 +126,8 @@ def headline_job(setup: str, cell: str, model: str, loaded: Any, source_file: Pa
 
     per_check = train_config(loaded).samples_per_epoch(n_train)
     key = {"checkpoint": file_sha256(checkpoint), "metrics": file_sha256(metrics_file),
-           "curves": file_sha256(curves_file), "train": file_sha256(source_file),
-           "val": file_sha256(val_file), "test": file_sha256(test_file),
+           "curves": file_sha256(curves_file), **{side: set_hashes[side] for side in
+                                                   ("train", "val", "test")},
            "threshold": threshold, "bootstrap": cfg.bootstrap,
            "train_scored": cfg.train_scored, "seed": cfg.seed,
            "samples_per_check": per_check, "code": headline_code()}

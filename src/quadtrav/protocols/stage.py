@@ -252,7 +252,7 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
             hashes = part_hashes(split, files, cfg)
             if split == "terrains" and setup in headline_models:
                 reused = headline_job(setup, cell_name, headline_models[setup], loaded,
-                                      source_file, len(source), test_file, val_file, cfg,
+                                      source_file, len(source), test_file, hashes, cfg,
                                       threshold, out_dir)
                 kept = kept_result(reused)
                 if kept is None:
