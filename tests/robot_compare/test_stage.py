@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 
 from quadtrav.config import load_params, section
+from quadtrav.robot_compare.config import robot_compare_config
 from quadtrav.robot_compare.stage import choose
 from quadtrav.rollouts import stage as rollouts_stage
 from quadtrav.rollouts.config import RolloutsConfig
 from quadtrav.rollouts.records import TerrainRollouts
 
-from ..conftest import assert_one_line_error, run_module
+from ..conftest import ROOT, assert_one_line_error, run_module
 
 
 @pytest.fixture
@@ -115,6 +116,16 @@ def test_the_choice_is_the_lowest_d_among_robots_with_a_balance_in_range():
         "rule": "natural traversable share in [0.35, 0.7], then the lowest single-walk d",
         "qualified": ["blind", "other"], "chosen": "other"}
     assert choose(rows, [0.80, 0.90])["chosen"] is None
+
+
+def test_the_robots_given_are_the_robots_compared():
+    """A robots mapping that leaves the default config's robots out compares only its own:
+    nothing of a default is merged in."""
+    cfg = load_params(ROOT / "params.yaml", ["robot_compare.robots={stiff: {controller: "
+                                             "perceptive, settings: [gait.kp_height=80]}}"])
+    compare = robot_compare_config(cfg)
+    assert list(compare.robots) == ["stiff"]
+    assert compare.robots["stiff"].settings == ["gait.kp_height=80"]
 
 
 def test_choosing_on_the_test_set_and_a_robot_no_stage_can_walk_are_refused(project):

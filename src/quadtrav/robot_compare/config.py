@@ -34,8 +34,9 @@ class Robot:
 @dataclass
 class RobotCompareConfig:
     set: str = "val"
-    robots: dict[str, Robot] = field(default_factory=lambda: {
-        name: Robot(controller=name) for name in CONTROLLERS})
+    robots: dict[str, Robot] = field(default_factory=dict)
+    """The robots by name; no default, since a default dict would be merged into the one
+    given (the structured schema's keys are kept), and a robot left out would walk anyway."""
 
 
 def robot_compare_config(cfg: DictConfig, where: str | Path = "params.yaml",
