@@ -117,8 +117,7 @@ robot:
     f_max: 600.0
   perception: {controller: blind, clearance_m: 0.08, swing_samples: 8, foothold_window_m: 0.1,
     foothold_cells: 5, distance_weight: 10.0, slope_weight: 1.0, edge_weight: 2.0,
-    rough_weight: 20.0, edge_step_m: 0.04, edge_radius_m: 0.06, noise_m: 0.0, foot_normals: true,
-    ground_lookahead_s: 0.0}
+    rough_weight: 20.0, edge_step_m: 0.04, edge_radius_m: 0.06, noise_m: 0.0, foot_normals: true}
 rollouts:
   seed: 0
   sets: [train60, train12, val, test]

@@ -110,4 +110,3 @@ perception:
   edge_radius_m: 0.06              # m, how close to an edge a foot may land
   noise_m: 0.0                     # m, std of the height noise on the perceived map
   foot_normals: true               # each foot's friction cone about the map's normal under it
-  ground_lookahead_s: 0.0          # s of commanded motion ahead at which the body takes the feet's ground plane's height

@@ -197,27 +197,3 @@ def test_the_friction_cones_are_about_the_maps_normal_under_each_foot(perceptive
         perceptive.perception, foot_normals=False))
     blind_cones = RobotBatch(off, [model] * 2).controller
     assert blind_cones._cone_normals(np.arange(2), estimated) is estimated
-
-
-def test_the_body_takes_the_plane_through_the_footholds(perceptive):
-    """On a plane rising 20 degrees along the heading, with two feet swinging to footholds
-    farther up, the ground the body follows is the plane itself: its pitch, and its height
-    under the body, not the feet's mean height (which lies ahead of the body, higher up)."""
-    rise = np.tan(np.radians(20.0))
-    heights = np.tile(rise * np.arange(61) * RES, (41, 1))
-    ctl = controller(perceptive, Heightmap(heights, RES))
-    rf = perceptive.leg.foot_radius
-    base = np.array([[1.5, 1.0, 0.8]])
-    feet = np.array([[[1.85, 1.2], [1.85, 0.8], [1.15, 1.2], [1.15, 0.8]]])
-    landing = feet + [0.18, 0.0]
-    ctl.rz_t = np.eye(3)[None]
-    ctl.feet_w = np.concatenate([feet, rise * feet[..., :1] + rf], axis=-1)
-    ctl.swinging[:] = [[True, False, False, True]]
-    ctl.landing_xy[:] = landing
-    ctl.landing[:] = rise * landing[..., 0] + rf
-    ctl.ground[:] = ctl.feet_w[..., 2]
-    slope, height = ctl._ground(base, np.zeros(1))
-    np.testing.assert_allclose(slope, [[0.0, -np.radians(20.0)]], atol=1e-9)
-    np.testing.assert_allclose(height, rise * 1.5 + rf, atol=1e-9)
-    _, mean = TrotController._ground(ctl, base, np.zeros(1))
-    assert mean[0] > height[0] + 0.02  # the blind rule's mean, with the landing heights

@@ -135,7 +135,6 @@ class PerceptionParams:
     edge_radius_m: float
     noise_m: float
     foot_normals: bool
-    ground_lookahead_s: float
 
 
 @dataclass(frozen=True)

@@ -291,11 +291,15 @@ class TrotController:
         # 3. terrain estimate
         foot_z = zb[:, None] + p_h[..., 2]
         self.ground = np.where(loaded, foot_z, self.ground)
-        slope_now, ground_h = self._ground(state.base_pos, v_cmd)
+        support = self._support()
         a_g = min(1.0, g.ground_filter * dt)
+        slope_now = np.stack([
+            np.arctan2(support[:, _LEFT].mean(1) - support[:, _RIGHT].mean(1), self.hip_dy),
+            np.arctan2(support[:, _HIND].mean(1) - support[:, _FRONT].mean(1), self.hip_dx),
+        ], axis=1)
         self.slope += a_g * (slope_now - self.slope)
         a_h = min(1.0, g.height_filter * dt)
-        self.height_target += a_h * (ground_h + self.foot_offset - self.height_target)
+        self.height_target += a_h * (support.mean(1) + self.foot_offset - self.height_target)
         roll_des = g.slope_follow * self.slope[:, 0]
         pitch_des = g.slope_follow * self.slope[:, 1]
 
@@ -444,17 +448,6 @@ class TrotController:
         world[..., :2] = lo[..., :2] + (td[..., :2] - lo[..., :2]) * h[..., None]
         world[..., 2] = np.where(s < 0.5, rise, fall)
         return np.einsum("kij,klj->kli", rz_t, world - base_pos[:, None, :])
-
-    def _ground(self, base_pos: np.ndarray, v_cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The ground under the body as the feet see it: its roll and pitch (K, 2) and its
-        height (K,). Blind: the left-right and hind-front differences of the support heights
-        over the hips' spacing, and their mean."""
-        support = self._support()
-        slope = np.stack([
-            np.arctan2(support[:, _LEFT].mean(1) - support[:, _RIGHT].mean(1), self.hip_dy),
-            np.arctan2(support[:, _HIND].mean(1) - support[:, _FRONT].mean(1), self.hip_dx),
-        ], axis=1)
-        return slope, support.mean(1)
 
     def _support(self) -> np.ndarray:
         """The height (K, 4) of the ground each foot stands or will stand on, which the body

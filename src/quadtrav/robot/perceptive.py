@@ -92,20 +92,6 @@ class PerceptiveTrotController(TrotController):
         rises (and pitches) as the feet head up a step, before the body reaches it."""
         return np.where(self.swinging, self.landing, self.ground)
 
-    def _ground(self, base_pos: np.ndarray, v_cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The plane through the four feet's support points, least squares, each where it
-        stands or where it will land: its roll and pitch, and its height under the body
-        ``ground_lookahead_s`` of commanded motion ahead."""
-        xy = np.where(self.swinging[..., None], self.landing_xy, self.feet_w[..., :2])
-        rel = xy - base_pos[:, None, :2]
-        h = np.einsum("kij,klj->kli", self.rz_t[:, :2, :2], rel)  # (K, 4, 2) in H
-        a = np.concatenate([np.ones_like(h[..., :1]), h], axis=-1)  # (K, 4, 3)
-        ata = a.transpose(0, 2, 1) @ a + 1e-9 * np.eye(3)
-        coef = np.linalg.solve(ata, a.transpose(0, 2, 1) @ self._support()[..., None])[..., 0]
-        ahead = v_cmd * self.cfg.perception.ground_lookahead_s
-        slope = np.stack([np.arctan(coef[:, 2]), -np.arctan(coef[:, 1])], axis=1)
-        return slope, coef[:, 0] + coef[:, 1] * ahead
-
     def _apex(self, lo: np.ndarray, td: np.ndarray) -> np.ndarray:
         """The blind apex, raised to ``clearance_m`` over the highest terrain on the
         lift-off to touch-down segment."""
