@@ -302,6 +302,7 @@ ceiling:
   workers: 0
 robot_compare:
   set: val
+  probe: true
   robots:
     blind: {controller: blind}
     perceptive: {controller: perceptive}

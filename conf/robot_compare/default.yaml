@@ -6,6 +6,9 @@
 # traversable share lies in dataset.rules.traversable_range, the one with the lower
 # single-walk pair disagreement d.
 set: val
+# each robot also walks the approach probe of the set (the ceiling stage's walks and
+# estimates under the ceiling section's poses, repeats and seed): its label ceiling and d
+probe: true
 robots:
   blind: {controller: blind}
   perceptive: {controller: perceptive}

@@ -25,7 +25,9 @@ def project(tiny_rollouts: Path, tmp_path: Path) -> Path:
     return root
 
 
-SHORT_CALIBRATION = ("dataset.calibration.robots=2", "dataset.calibration.duration_s=4.0")
+SHORT_CALIBRATION = ("dataset.calibration.robots=2", "dataset.calibration.duration_s=4.0",
+                     "ceiling.poses=16", "ceiling.repeats=3",
+                     "ceiling.approach_m=0.6")  # and a small probe (tiny maps)
 # the robots of the default config but one span less (tiny maps: [0.8, 1]; a harder span),
 # the harder one with a setting of its own
 HARDER = ("robot_compare.robots={blind: {controller: blind}, perceptive: {controller: "
@@ -91,6 +93,16 @@ def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(
     harder = ["robot.perception.controller=perceptive", "terrain.difficulty=[0.9,1.0]"]
     assert walked_as(project, "perceptive-harder", [*harder, "robot.perception.clearance_m=0.12"])
     assert not walked_as(project, "perceptive-harder", harder)
+    # each robot walked the approach probe of val, from its own patches
+    for row in report["robots"]:
+        walked = row["probe"]
+        assert walked == json.loads(
+            (project / f"reports/robot_compare/{row['robot']}/probe.json").read_text())
+        assert walked["set"] == "val" and walked["repeats"] == 3
+        assert 0 < walked["reached_poses"] <= walked["poses"] <= 16
+        assert 0.5 <= walked["ceiling"] <= 1.0 and 0.0 <= walked["d"] <= 0.5
+        assert walked["ceiling_interval"][0] <= walked["ceiling"] <= walked["ceiling_interval"][1]
+        assert sum(f["poses"] for f in walked["families"].values()) == walked["poses"]
     choice = report["choice"]
     assert choice == choose(report["robots"], [0.35, 0.70])
     table = (project / "reports/robot_compare/comparison.md").read_text()
@@ -101,9 +113,17 @@ def test_each_robot_walks_and_labels_val_and_the_blind_one_as_the_pipeline_does(
     again = run_module("quadtrav.robot_compare", *SHORT_CALIBRATION, *HARDER, cwd=project)
     assert again.returncode == 0, again.stderr
     assert again.stdout.count(f"{len(val)} already done, 0 to walk") == 3, again.stdout
+    assert again.stdout.count("terrains done before, 0 to walk") == 3, again.stdout
+    resumed = json.loads((project / "reports/robot_compare/comparison.json").read_text())
+
+    def figures(walked: dict) -> dict:
+        return {k: v for k, v in walked.items() if k not in ("simulated_s", "wall_s")}
+
+    for first, second in zip(report["robots"], resumed["robots"], strict=True):
+        assert figures(second["probe"]) == figures(first["probe"])
+        assert second["probe"]["simulated_s"] == 0.0 < first["probe"]["simulated_s"]
     # a resumed run has no wall time for what it did not walk, so it states no speed
     assert all(r["sim_s_per_process_wall_s"] > 0 for r in report["robots"])
-    resumed = json.loads((project / "reports/robot_compare/comparison.json").read_text())
     assert [r["sim_s_per_process_wall_s"] for r in resumed["robots"]] == [None] * 3
 
 

@@ -34,6 +34,9 @@ class Robot:
 @dataclass
 class RobotCompareConfig:
     set: str = "val"
+    probe: bool = True
+    """Each robot also walks the approach probe of the set (the ceiling stage's walks and
+    estimates, under the ``ceiling`` section's poses, repeats and seed)."""
     robots: dict[str, Robot] = field(default_factory=dict)
     """The robots by name; no default, since a default dict would be merged into the one
     given (the structured schema's keys are kept), and a robot left out would walk anyway."""

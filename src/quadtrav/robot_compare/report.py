@@ -24,17 +24,22 @@ def comparison_tables(report: dict[str, Any]) -> str:
     lines = ["| robot | controller | terrain difficulty | trials | falls per trial | "
              "traversable (natural) | samples | d, single walks (pairs) | "
              "d, pose-matched (coverage) | share of disagreeing pairs with one walk fallen | "
-             "sim-s per process wall-s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "probe: ceiling [95%], d (poses reached) | sim-s per process wall-s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         one = r["by_fall"]["one"]["share_of_disagreements"]
+        walked = r.get("probe")
+        probe = "not walked" if not walked else (
+            f"{_pct(walked['ceiling'])} [{_pct(walked['ceiling_interval'][0])}, "
+            f"{_pct(walked['ceiling_interval'][1])}], d {_pct(walked['d'])} "
+            f"({walked['reached_poses']} of {walked['poses']})")
         lines.append(
             f"| {r['robot']} | {r['controller']} | {r['difficulty'][0]:g}-{r['difficulty'][1]:g} "
             f"| {r['falls']['trials']} | {_pct(r['falls']['fell_share'])} "
             f"| {_pct(r['traversable_share'])} | {r['samples']} "
             f"| {_pct(r['d_single'])} ({r['d_single_pairs']}) "
             f"| {_pct(r['d_pose_matched'])} ({_pct(r['pose_matched_coverage'])}) "
-            f"| {_pct(one)} | {r['sim_s_per_process_wall_s'] or 'n/a (resumed)'} |")
+            f"| {_pct(one)} | {probe} | {r['sim_s_per_process_wall_s'] or 'n/a (resumed)'} |")
     choice = report["choice"]
     lines += ["", f"Chosen on {report['set']}: **{choice['chosen'] or 'none'}** "
                   f"({choice['rule']}; qualified: {', '.join(choice['qualified']) or 'none'}).",

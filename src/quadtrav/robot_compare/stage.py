@@ -15,13 +15,17 @@ and the dataset stage labels its walks by the pipeline's label rule: the same co
 ``reports/robot_compare/<robot>/`` (``rollouts.json``, ``dataset.json`` and their
 figures). Rollouts resume as the stage's do.
 
+With ``robot_compare.probe`` each robot also walks the approach probe of the set
+(:mod:`quadtrav.robot_compare.probe`, the ceiling stage's walks and estimates:
+``reports/robot_compare/<robot>/probe.json``).
+
 ``reports/robot_compare/comparison.json`` (and ``.md``, ``.png``) holds, per robot: falls
 per trial overall and per family, the label balance, the single-walk and pose-matched pair
 disagreement d (label repeatability, :mod:`quadtrav.dataset.repeats`), where the
-single-walk disagreements lie (pairs of which neither, one or both walks fell), and the
-rollouts' speed; and the choice of the default robot, made on this set by the label rules'
-criterion: of the robots whose natural traversable share lies in
-``dataset.rules.traversable_range``, the one with the lower single-walk d.
+single-walk disagreements lie (pairs of which neither, one or both walks fell), the probe's
+ceiling, d and reached poses, and the rollouts' speed; and the choice of the default robot,
+made on this set by the label rules' criterion: of the robots whose natural traversable
+share lies in ``dataset.rules.traversable_range``, the one with the lower single-walk d.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from quadtrav.dataset.stage import held_out_set
 from quadtrav.figures import save_png
 from quadtrav.heightmap import SUFFIX, Heightmap
 from quadtrav.robot_compare.config import robot_compare_config
+from quadtrav.robot_compare.probe import probe
 from quadtrav.robot_compare.report import comparison_figure, comparison_markdown
 from quadtrav.rollouts import stage as rollouts_stage
 from quadtrav.rollouts.records import TerrainRollouts
@@ -154,9 +159,11 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                                     figure_file=out / "dataset" / "examples.png")
         _, files = rollouts_stage.terrains_of([cfg.set], terrains)
         row = robot_row(name, cfg.set, rollouts, dataset, falls_by_family(files, rollout_dir))
+        walked = (probe(load_params(params, mine), params, cfg.set, terrains, data / "datasets",
+                        data / "ceiling", out / "probe.json") if cfg.probe else None)
         rows.append({**row, "controller": robot.described,
                      "difficulty": robot.difficulty
-                     or list(loaded.terrain.difficulty)})
+                     or list(loaded.terrain.difficulty), "probe": walked})
     report = {"set": cfg.set, "robots": rows, "choice": choose(rows, traversable_range),
               "wall_s": round(time.time() - began, 1)}
     write_json(reports_dir / "comparison.json", report)
@@ -171,6 +178,9 @@ def run(params: Path = Path("params.yaml"), overrides: list[str] | None = None,
                                 for key in ("traversable_share", "d_single", "d_pose_matched")
                                 if row[key] is not None})
             mlflow.log_metric(f"{row['robot']}.fell_share", row["falls"]["fell_share"])
+            walked = row["probe"] or {}
+            mlflow.log_metrics({f"{row['robot']}.probe_{key}": float(walked[key])
+                                for key in ("ceiling", "d") if walked.get(key) is not None})
         mlflow.log_artifact(str(reports_dir / "comparison.md"))
         mlflow.log_artifact(str(reports_dir / "comparison.png"), artifact_path="figures")
     print(f"robot_compare: chosen on {cfg.set}: {report['choice']['chosen']} "
